@@ -1,0 +1,248 @@
+//! The Euler–Lagrange quadrotor model in control-affine form (report eq. 2.31).
+//!
+//! ```text
+//! m xi''        = -A xi' + [0 0 -m g]^T + R(eta) [0 0 T]^T + F_ext        (2.28)
+//! J(eta) eta''  = -J'(eta) eta' + dL/deta + W(eta)^T M_B                   (2.29, corrected)
+//! ```
+//! with `J(eta) = W^T I W` (2.18), `W` the Euler-rate to body-rate map (2.13) and
+//! `dL/deta_k = eta'^T W^T I (dW/deta_k) eta'`. The report maps the body moment with
+//! the rotation matrix (`R M_B`); the generalized moment conjugate to the Euler angles
+//! is `W^T M_B` (the virtual work `M_B . omega = M_B . W eta'`). With that, the model
+//! equals Newton–Euler rigid-body dynamics `I w' = M - w x I w`; see `docs/model.md`.
+
+use crate::error::{check_finite, DynError};
+use crate::mixer::Mixer;
+use crate::params::Params;
+use crate::state::{Input, State, IDX_EUL, IDX_RATE, IDX_VEL, NU, NX};
+use nalgebra::{Matrix3, SMatrix, Vector3};
+
+/// Body-to-inertial rotation `R = Rz(psi) Ry(theta) Rx(phi)` (the matrix of eq. 2.8).
+#[inline]
+pub fn rotation(euler: &Vector3<f64>) -> Matrix3<f64> {
+    let (sf, cf) = euler[0].sin_cos();
+    let (st, ct) = euler[1].sin_cos();
+    let (sp, cp) = euler[2].sin_cos();
+    #[rustfmt::skip]
+    let r = Matrix3::new(
+        ct * cp, cp * st * sf - cf * sp, cf * cp * st + sf * sp,
+        ct * sp, cf * cp + st * sf * sp, cf * st * sp - cp * sf,
+        -st,     ct * sf,                ct * cf,
+    );
+    r
+}
+
+/// Euler-rate to body-rate map `W(eta)`, `omega = W eta'` (eq. 2.13).
+#[inline]
+pub fn euler_rate_matrix(euler: &Vector3<f64>) -> Matrix3<f64> {
+    let (sf, cf) = euler[0].sin_cos();
+    let (st, ct) = euler[1].sin_cos();
+    #[rustfmt::skip]
+    let w = Matrix3::new(
+        1.0, 0.0, -st,
+        0.0, cf,  ct * sf,
+        0.0, -sf, cf * ct,
+    );
+    w
+}
+
+/// Partial derivatives `dW/dphi`, `dW/dtheta` (W does not depend on psi).
+#[inline]
+fn euler_rate_matrix_partials(euler: &Vector3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
+    let (sf, cf) = euler[0].sin_cos();
+    let (st, ct) = euler[1].sin_cos();
+    #[rustfmt::skip]
+    let dphi = Matrix3::new(
+        0.0, 0.0, 0.0,
+        0.0, -sf, ct * cf,
+        0.0, -cf, -sf * ct,
+    );
+    #[rustfmt::skip]
+    let dtheta = Matrix3::new(
+        0.0, 0.0, -ct,
+        0.0, 0.0, -st * sf,
+        0.0, 0.0, -cf * st,
+    );
+    (dphi, dtheta)
+}
+
+/// The rotational terms of eq. 2.29 at one state: `J(eta)`, `J'(eta) eta'` and `dL/deta`.
+#[derive(Debug, Clone, Copy)]
+pub struct RotationalTerms {
+    /// `J(eta) = W^T I W` (kg m^2).
+    pub j: Matrix3<f64>,
+    /// Coriolis term `J'(eta) eta'` (N m).
+    pub jdot_etadot: Vector3<f64>,
+    /// `dL/deta` (N m): the gradient of the rotational kinetic energy in the angles.
+    pub dl_deta: Vector3<f64>,
+    /// `W(eta)` (-).
+    pub w: Matrix3<f64>,
+}
+
+/// The quadrotor model: validated parameters plus cached derived quantities.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Quadrotor {
+    params: Params,
+    inertia: Matrix3<f64>,
+    mixer: Mixer,
+}
+
+impl Quadrotor {
+    /// Build the model; fails if the parameters are invalid.
+    pub fn new(params: Params) -> Result<Self, DynError> {
+        params.validate()?;
+        Ok(Self {
+            params,
+            inertia: Matrix3::from_diagonal(&Vector3::new(params.ix, params.iy, params.iz)),
+            mixer: Mixer::new(&params)?,
+        })
+    }
+
+    /// The parameters.
+    #[inline]
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The mixer (rotor thrusts to body wrench).
+    #[inline]
+    pub fn mixer(&self) -> &Mixer {
+        &self.mixer
+    }
+
+    /// Inertia tensor `I` (kg m^2), diagonal.
+    #[inline]
+    pub fn inertia(&self) -> &Matrix3<f64> {
+        &self.inertia
+    }
+
+    /// Input that holds hover: every rotor at `m g / 4` (N).
+    #[inline]
+    pub fn hover_input(&self) -> Input {
+        Input::repeat(self.params.hover_thrust())
+    }
+
+    /// `J(eta)`, `J'(eta) eta'` and `dL/deta` of eq. 2.27-2.29.
+    pub fn rotational_terms(&self, euler: &Vector3<f64>, rates: &Vector3<f64>) -> RotationalTerms {
+        let w = euler_rate_matrix(euler);
+        let (dw_dphi, dw_dtheta) = euler_rate_matrix_partials(euler);
+        // W' = dW/dphi phi' + dW/dtheta theta'
+        let wdot = dw_dphi * rates[0] + dw_dtheta * rates[1];
+        let iw = self.inertia * w;
+        let j = w.transpose() * iw;
+        // J' = W'^T I W + W^T I W'
+        let jdot = wdot.transpose() * iw + iw.transpose() * wdot;
+        let omega = w * rates;
+        let i_omega = self.inertia * omega;
+        // dT/deta_k = (I W eta')^T (dW/deta_k eta'), T = 1/2 eta'^T J eta'
+        let dl_deta = Vector3::new(
+            i_omega.dot(&(dw_dphi * rates)),
+            i_omega.dot(&(dw_dtheta * rates)),
+            0.0,
+        );
+        RotationalTerms {
+            j,
+            jdot_etadot: jdot * rates,
+            dl_deta,
+            w,
+        }
+    }
+
+    /// Drift `f(x)` of eq. 2.31 with an external inertial force `f_ext` (N) acting on
+    /// the centre of mass (wind). Unforced dynamics: gravity, drag, Coriolis.
+    pub fn drift(&self, x: &State, f_ext: &Vector3<f64>) -> State {
+        let p = &self.params;
+        let vel = x.fixed_rows::<3>(IDX_VEL).into_owned();
+        let euler = x.fixed_rows::<3>(IDX_EUL).into_owned();
+        let rates = x.fixed_rows::<3>(IDX_RATE).into_owned();
+        let mut dx = State::zeros();
+        dx.fixed_rows_mut::<3>(0).copy_from(&vel);
+        let acc = (-p.drag * vel + f_ext) / p.mass - Vector3::new(0.0, 0.0, p.g);
+        dx.fixed_rows_mut::<3>(IDX_VEL).copy_from(&acc);
+        dx.fixed_rows_mut::<3>(IDX_EUL).copy_from(&rates);
+        let rt = self.rotational_terms(&euler, &rates);
+        let rhs = rt.dl_deta - rt.jdot_etadot;
+        let etadd = solve3(&rt.j, &rhs);
+        dx.fixed_rows_mut::<3>(IDX_RATE).copy_from(&etadd);
+        dx
+    }
+
+    /// Input matrix `g(x)` of eq. 2.31 (12 x 4), with the corrected moment map
+    /// `J^{-1} W^T G_eta`.
+    pub fn input_matrix(&self, x: &State) -> SMatrix<f64, NX, NU> {
+        let p = &self.params;
+        let euler = x.fixed_rows::<3>(IDX_EUL).into_owned();
+        let r = rotation(&euler);
+        let w = euler_rate_matrix(&euler);
+        let j = w.transpose() * self.inertia * w;
+        let mut g = SMatrix::<f64, NX, NU>::zeros();
+        let thrust_dir = r.column(2) / p.mass;
+        let g_eta = self.mixer.matrix.fixed_rows::<3>(1).into_owned();
+        let wt_g = w.transpose() * g_eta;
+        let rot = solve3_mat(&j, &wt_g);
+        for k in 0..NU {
+            g.fixed_view_mut::<3, 1>(IDX_VEL, k).copy_from(&thrust_dir);
+            g.fixed_view_mut::<3, 1>(IDX_RATE, k)
+                .copy_from(&rot.column(k));
+        }
+        g
+    }
+
+    /// Full derivative `x' = f(x) + g(x) u` with an external inertial force (N).
+    ///
+    /// Computed without forming `g(x)`: the thrust acts along the body z axis
+    /// and the generalized moment is `W^T M_B`.
+    pub fn derivative(&self, x: &State, u: &Input, f_ext: &Vector3<f64>) -> State {
+        let p = &self.params;
+        let vel = x.fixed_rows::<3>(IDX_VEL).into_owned();
+        let euler = x.fixed_rows::<3>(IDX_EUL).into_owned();
+        let rates = x.fixed_rows::<3>(IDX_RATE).into_owned();
+        let wrench = self.mixer.wrench(u);
+        let r = rotation(&euler);
+        let mut dx = State::zeros();
+        dx.fixed_rows_mut::<3>(0).copy_from(&vel);
+        let acc =
+            (r.column(2) * wrench[0] - p.drag * vel + f_ext) / p.mass - Vector3::new(0.0, 0.0, p.g);
+        dx.fixed_rows_mut::<3>(IDX_VEL).copy_from(&acc);
+        dx.fixed_rows_mut::<3>(IDX_EUL).copy_from(&rates);
+        let rt = self.rotational_terms(&euler, &rates);
+        let m_b = Vector3::new(wrench[1], wrench[2], wrench[3]);
+        let rhs = rt.w.transpose() * m_b + rt.dl_deta - rt.jdot_etadot;
+        let etadd = solve3(&rt.j, &rhs);
+        dx.fixed_rows_mut::<3>(IDX_RATE).copy_from(&etadd);
+        dx
+    }
+
+    /// [`Quadrotor::derivative`] with every argument checked for finiteness.
+    pub fn try_derivative(
+        &self,
+        x: &State,
+        u: &Input,
+        f_ext: &Vector3<f64>,
+    ) -> Result<State, DynError> {
+        check_finite("x", x.as_slice())?;
+        check_finite("u", u.as_slice())?;
+        check_finite("wind", f_ext.as_slice())?;
+        Ok(self.derivative(x, u, f_ext))
+    }
+}
+
+/// Solve `J v = b` for the 3x3 symmetric positive-definite `J(eta)`.
+///
+/// `J = W^T I W` is singular only at `theta = +-pi/2` (gimbal lock), where
+/// the Euler-angle model itself is undefined; the result is then non-finite
+/// and callers that need a guarantee check for it.
+#[inline]
+fn solve3(j: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+    match j.cholesky() {
+        Some(c) => c.solve(b),
+        None => Vector3::repeat(f64::NAN),
+    }
+}
+
+#[inline]
+fn solve3_mat(j: &Matrix3<f64>, b: &SMatrix<f64, 3, NU>) -> SMatrix<f64, 3, NU> {
+    match j.cholesky() {
+        Some(c) => c.solve(b),
+        None => SMatrix::<f64, 3, NU>::repeat(f64::NAN),
+    }
+}
