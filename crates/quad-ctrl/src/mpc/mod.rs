@@ -1,1 +1,456 @@
-//! (in progress)
+//! Constrained linear MPC on Clarabel (report ch. 4), sparse, built once, allocation-free
+//! on our side of every step.
+//!
+//! * Model: the hover linearization discretized by zero-order hold at the control period,
+//!   `x_{k+1} = Ad x_k + Bd (u_k - u_hover)` ([`quad_dyn::discrete_hover_model`]).
+//! * Cost: report eq. 4.30-4.31 weights, terminal weight from the DARE
+//!   ([`crate::linalg::dare`]), so that with no constraint active the first move is the
+//!   LQR move. Reference preview over the whole horizon (position, velocity, yaw).
+//! * Constraints: rotor thrusts hard (eq. 4.29), `|vz| <= vz_max` at every predicted step
+//!   (eq. 4.27-4.28), soft with an exact-penalty slack by default, hard as an option, or
+//!   off (control constraints only, the report's Table 4.1).
+//! * QP: states and inputs as variables, dynamics as equalities ([`QpLayout`]), written
+//!   relative to the current reference position. Each step writes `q` and the first
+//!   12 entries of `b` in place and calls Clarabel's `update_q` / `update_b` and `solve`.
+//! * Failure handling: on any solver status other than `Solved` the shifted previous plan
+//!   is applied, or, when none is left, the LQR move saturated to the rotor limits. The
+//!   command is always finite. [`Mpc::status_counts`] tells which happened how often.
+//!
+//! Allocation: our code allocates nothing per step; Clarabel 0.11.1 itself makes a small
+//! constant number of allocations per solve (tested in `tests/mpc_alloc.rs`).
+
+mod qp;
+mod settings;
+
+pub use qp::QpLayout;
+pub use settings::{MpcSettings, MAX_HORIZON, REPORT_Q, REPORT_R};
+
+use crate::controller::{Controller, Observation};
+use crate::error::{check_obs, CtrlError};
+use crate::linalg::dare;
+use crate::sim::reference_state;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::SolverStatus;
+use nalgebra::{SMatrix, Vector3};
+use qp::ClarabelQp;
+use quad_dyn::{
+    discrete_hover_model, AnyReference, Input, MatA, MatB, Quadrotor, Reference, State, NU, NX,
+};
+use std::time::Instant;
+
+/// What the last [`Mpc`] step applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum MpcStatus {
+    /// No step taken since construction or reset.
+    #[default]
+    NotRun,
+    /// The QP was solved; its first move was applied.
+    Solved,
+    /// The QP failed; the previous plan shifted by the steps since it was computed was applied.
+    FallbackShifted,
+    /// The QP failed and no previous plan was left; the saturated LQR move was applied.
+    FallbackLqr,
+}
+
+impl MpcStatus {
+    /// Lower-case name (`"not_run"`, `"solved"`, `"fallback_shifted"`, `"fallback_lqr"`).
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::NotRun => "not_run",
+            Self::Solved => "solved",
+            Self::FallbackShifted => "fallback_shifted",
+            Self::FallbackLqr => "fallback_lqr",
+        }
+    }
+}
+
+/// Step counters since construction or the last [`Controller::reset`].
+///
+/// `solved + fallback_shifted + fallback_lqr` is the number of steps; the solver-outcome
+/// counters (`max_iterations` .. `numerical`) split the fallbacks by cause.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct StatusCounts {
+    /// Steps whose QP was solved.
+    pub solved: u64,
+    /// Steps that applied the shifted previous plan.
+    pub fallback_shifted: u64,
+    /// Steps that applied the saturated LQR move.
+    pub fallback_lqr: u64,
+    /// Failed solves: iteration limit.
+    pub max_iterations: u64,
+    /// Failed solves: time limit.
+    pub time_limit: u64,
+    /// Failed solves: primal or dual infeasible (possible with the hard vz bound).
+    pub infeasible: u64,
+    /// Failed solves: Clarabel reached only reduced accuracy (`AlmostSolved`).
+    pub almost_solved: u64,
+    /// Failed solves: numerical error, insufficient progress, non-finite solution, other.
+    pub numerical: u64,
+}
+
+impl StatusCounts {
+    /// Number of steps counted.
+    pub fn steps(&self) -> u64 {
+        self.solved + self.fallback_shifted + self.fallback_lqr
+    }
+
+    /// Number of fallback steps.
+    pub fn fallbacks(&self) -> u64 {
+        self.fallback_shifted + self.fallback_lqr
+    }
+}
+
+/// Borrowed view of the QP as last solved, unscaled: minimise `1/2 z^T P z + q^T z`
+/// subject to `A z + s = b`, `s` in `{0}^{n_eq} x R_+^{m - n_eq}`.
+#[derive(Debug, Clone, Copy)]
+pub struct QpData<'a> {
+    /// Upper triangle of `P` (CSC, `n x n`).
+    pub p: &'a CscMatrix<f64>,
+    /// Linear cost (`n`).
+    pub q: &'a [f64],
+    /// Constraint matrix (CSC, `m x n`).
+    pub a: &'a CscMatrix<f64>,
+    /// Right-hand side (`m`).
+    pub b: &'a [f64],
+    /// Number of leading equality rows.
+    pub n_eq: usize,
+    /// Variable and row layout.
+    pub layout: QpLayout,
+}
+
+/// Borrowed view of Clarabel's last solution: primal `x`, dual `z` and slack `s`.
+#[derive(Debug, Clone, Copy)]
+pub struct QpSolution<'a> {
+    /// Primal solution (`n`).
+    pub x: &'a [f64],
+    /// Dual solution (`m`), `z >= 0` on the inequality rows.
+    pub z: &'a [f64],
+    /// Slacks (`m`), `s = b - A x`.
+    pub s: &'a [f64],
+    /// Solver status.
+    pub status: SolverStatus,
+    /// Interior-point iterations.
+    pub iterations: u32,
+}
+
+/// The constrained MPC controller (name `"mpc"`).
+pub struct Mpc {
+    settings: MpcSettings,
+    model: Quadrotor,
+    reference: AnyReference,
+    ad: MatA,
+    bd: MatB,
+    p_term: MatA,
+    k_lqr: SMatrix<f64, NU, NX>,
+    u_hover: Input,
+    u_lo: f64,
+    u_hi: f64,
+    qp: ClarabelQp,
+    /// Primal solution of the last solved QP (plan for the shifted fallback).
+    plan: Vec<f64>,
+    plan_valid: bool,
+    /// Control steps since `plan` was computed.
+    plan_age: usize,
+    /// Reference position the last solved QP was written relative to (m).
+    plan_origin: Vector3<f64>,
+    last_status: MpcStatus,
+    last_solver_status: SolverStatus,
+    last_solve_time: f64,
+    counts: StatusCounts,
+}
+
+impl std::fmt::Debug for Mpc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Mpc")
+            .field("settings", &self.settings)
+            .field("layout", &self.qp.layout)
+            .field("last_status", &self.last_status)
+            .field("counts", &self.counts)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Mpc {
+    /// Build the MPC: validate the settings, discretize the hover model at `settings.dt`
+    /// (linearized at the reference yaw at `t = 0`), solve the DARE, build the QP and the
+    /// Clarabel solver once.
+    pub fn new(
+        model: Quadrotor,
+        reference: AnyReference,
+        settings: MpcSettings,
+    ) -> Result<Self, CtrlError> {
+        settings.validate()?;
+        let r0 = reference.sample(0.0);
+        check_obs("reference", r0.pos.as_slice())?;
+        let (ad, bd) = discrete_hover_model(&model, r0.yaw, settings.dt)?;
+        let q = SMatrix::<f64, NX, NX>::from_diagonal(&State::from_column_slice(&settings.q));
+        let r = SMatrix::<f64, NU, NU>::from_diagonal(&Input::from_column_slice(&settings.r));
+        let sol = dare(&ad, &bd, &q, &r)?;
+        let p = model.params();
+        let u_hover = model.hover_input();
+        let u_lo = settings.limits.thrust_min(p);
+        let u_hi = settings.limits.thrust_max(p);
+        let h = p.hover_thrust();
+        let qp = ClarabelQp::new(&settings, &ad, &bd, &sol.p, u_lo - h, u_hi - h)?;
+        let plan = vec![0.0; qp.layout.n];
+        Ok(Self {
+            settings,
+            model,
+            reference,
+            ad,
+            bd,
+            p_term: sol.p,
+            k_lqr: sol.k,
+            u_hover,
+            u_lo,
+            u_hi,
+            qp,
+            plan,
+            plan_valid: false,
+            plan_age: 0,
+            plan_origin: Vector3::zeros(),
+            last_status: MpcStatus::NotRun,
+            last_solver_status: SolverStatus::Unsolved,
+            last_solve_time: 0.0,
+            counts: StatusCounts::default(),
+        })
+    }
+
+    /// Compute the command for state `x` at time `t` (s). Same as [`Controller::step`]
+    /// with `obs.state = x` (the MPC uses only the true state).
+    pub fn control(&mut self, t: f64, x: &State) -> Result<Input, CtrlError> {
+        check_obs("state", x.as_slice())?;
+        check_obs("time", &[t])?;
+        let start = Instant::now();
+        let origin = self.write_qp(t, x);
+        let status = self.qp.solve();
+        self.last_solver_status = status;
+        let sol = &self.qp.solver.solution;
+        let ok = status == SolverStatus::Solved && sol.x.iter().all(|v| v.is_finite());
+        let u = if ok {
+            self.plan.copy_from_slice(&sol.x);
+            self.plan_valid = true;
+            self.plan_age = 0;
+            self.plan_origin = origin;
+            self.counts.solved += 1;
+            self.last_status = MpcStatus::Solved;
+            self.planned_move(0)
+        } else {
+            match status {
+                SolverStatus::MaxIterations => self.counts.max_iterations += 1,
+                SolverStatus::MaxTime => self.counts.time_limit += 1,
+                SolverStatus::PrimalInfeasible
+                | SolverStatus::DualInfeasible
+                | SolverStatus::AlmostPrimalInfeasible
+                | SolverStatus::AlmostDualInfeasible => self.counts.infeasible += 1,
+                SolverStatus::AlmostSolved => self.counts.almost_solved += 1,
+                _ => self.counts.numerical += 1,
+            }
+            self.fallback(t, x)
+        };
+        self.last_solve_time = start.elapsed().as_secs_f64();
+        Ok(u)
+    }
+
+    /// Write `b[0..12] = Ad x_0` and the reference preview into `q`; returns the origin
+    /// (reference position at `t`, or zero when not relative).
+    fn write_qp(&mut self, t: f64, x: &State) -> Vector3<f64> {
+        let s = &self.settings;
+        let l = self.qp.layout;
+        let origin = if s.relative_to_reference {
+            self.reference.sample(t).pos
+        } else {
+            Vector3::zeros()
+        };
+        let mut x0 = *x;
+        for i in 0..3 {
+            x0[i] -= origin[i];
+        }
+        let ax0 = self.ad * x0;
+        self.qp.b[..NX].copy_from_slice(ax0.as_slice());
+        for k in 1..=l.horizon {
+            let rk = self.reference.sample(t + k as f64 * s.dt);
+            let mut target = State::zeros();
+            for i in 0..3 {
+                target[i] = rk.pos[i] - origin[i];
+                target[3 + i] = rk.vel[i];
+            }
+            target[8] = rk.yaw;
+            let xi = l.x(k);
+            if k < l.horizon {
+                for i in 0..NX {
+                    self.qp.q[xi + i] = -s.q[i] * target[i];
+                }
+            } else {
+                let w = self.p_term * target;
+                for i in 0..NX {
+                    self.qp.q[xi + i] = -w[i];
+                }
+            }
+        }
+        origin
+    }
+
+    /// Move `k` of the stored plan, in absolute thrust, projected onto the rotor box
+    /// (the solver meets the bounds to its feasibility tolerance; the projection moves
+    /// the command by at most that much).
+    fn planned_move(&self, k: usize) -> Input {
+        let i0 = self.qp.layout.u(k);
+        let mut u = self.u_hover;
+        for i in 0..NU {
+            u[i] = (u[i] + self.plan[i0 + i]).clamp(self.u_lo, self.u_hi);
+        }
+        u
+    }
+
+    fn fallback(&mut self, t: f64, x: &State) -> Input {
+        if self.plan_valid && self.plan_age + 1 < self.qp.layout.horizon {
+            self.plan_age += 1;
+            self.counts.fallback_shifted += 1;
+            self.last_status = MpcStatus::FallbackShifted;
+            self.planned_move(self.plan_age)
+        } else {
+            self.plan_valid = false;
+            self.counts.fallback_lqr += 1;
+            self.last_status = MpcStatus::FallbackLqr;
+            self.lqr_move(t, x)
+        }
+    }
+
+    /// The LQR move `u_hover - K (x - r(t))`, saturated to the rotor limits (N).
+    pub fn lqr_move(&self, t: f64, x: &State) -> Input {
+        let r = reference_state(&self.reference.sample(t));
+        let u = self.u_hover - self.k_lqr * (x - r);
+        let mut out = u;
+        for v in out.iter_mut() {
+            // x and K are finite, so u is; the guard keeps the contract unconditional.
+            *v = if v.is_finite() {
+                v.clamp(self.u_lo, self.u_hi)
+            } else {
+                self.u_hover[0]
+            };
+        }
+        out
+    }
+
+    /// Wall-clock time of the last step's QP update and solve, fallback included (s).
+    pub fn last_solve_time(&self) -> f64 {
+        self.last_solve_time
+    }
+
+    /// What the last step applied.
+    pub fn last_status(&self) -> MpcStatus {
+        self.last_status
+    }
+
+    /// Clarabel's status of the last solve.
+    pub fn last_solver_status(&self) -> SolverStatus {
+        self.last_solver_status
+    }
+
+    /// Step counters since construction or reset.
+    pub fn status_counts(&self) -> StatusCounts {
+        self.counts
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Quadrotor {
+        &self.model
+    }
+
+    /// The reference.
+    pub fn reference(&self) -> &AnyReference {
+        &self.reference
+    }
+
+    /// The prediction model `(Ad, Bd)` at `settings.dt`.
+    pub fn prediction_model(&self) -> (&MatA, &MatB) {
+        (&self.ad, &self.bd)
+    }
+
+    /// Terminal weight `P` (DARE solution) and LQR gain `K` (`u = u_hover - K (x - r)`).
+    pub fn terminal_weight_and_gain(&self) -> (&MatA, &SMatrix<f64, NU, NX>) {
+        (&self.p_term, &self.k_lqr)
+    }
+
+    /// Rotor thrust bounds `(min, max)` per rotor (N).
+    pub fn thrust_bounds(&self) -> (f64, f64) {
+        (self.u_lo, self.u_hi)
+    }
+
+    /// The QP as last written (unscaled), for inspection and independent checks.
+    pub fn qp_data(&self) -> QpData<'_> {
+        QpData {
+            p: &self.qp.p,
+            q: &self.qp.q,
+            a: &self.qp.a,
+            b: &self.qp.b,
+            n_eq: self.qp.layout.n_eq,
+            layout: self.qp.layout,
+        }
+    }
+
+    /// Clarabel's last solution (whatever its status).
+    pub fn qp_solution(&self) -> QpSolution<'_> {
+        let s = &self.qp.solver.solution;
+        QpSolution {
+            x: &s.x,
+            z: &s.z,
+            s: &s.s,
+            status: s.status,
+            iterations: s.iterations,
+        }
+    }
+
+    /// Predicted state `x_k`, `k = 1..=N`, of the current plan, in absolute coordinates.
+    /// `None` without a valid plan or for `k` out of range.
+    pub fn predicted_state(&self, k: usize) -> Option<State> {
+        if !self.plan_valid || k == 0 || k > self.qp.layout.horizon {
+            return None;
+        }
+        let i0 = self.qp.layout.x(k);
+        let mut x = State::from_column_slice(&self.plan[i0..i0 + NX]);
+        for i in 0..3 {
+            x[i] += self.plan_origin[i];
+        }
+        Some(x)
+    }
+
+    /// Planned input `u_k`, `k = 0..N-1`, of the current plan (N, not projected).
+    pub fn planned_input(&self, k: usize) -> Option<Input> {
+        if !self.plan_valid || k >= self.qp.layout.horizon {
+            return None;
+        }
+        let i0 = self.qp.layout.u(k);
+        Some(self.u_hover + Input::from_column_slice(&self.plan[i0..i0 + NU]))
+    }
+}
+
+impl Controller for Mpc {
+    fn name(&self) -> &'static str {
+        "mpc"
+    }
+
+    fn step(&mut self, t: f64, obs: &Observation) -> Result<Input, CtrlError> {
+        self.control(t, &obs.state)
+    }
+
+    /// Forget the plan, the last status and every counter.
+    fn reset(&mut self) {
+        self.plan_valid = false;
+        self.plan_age = 0;
+        self.last_status = MpcStatus::NotRun;
+        self.last_solver_status = SolverStatus::Unsolved;
+        self.last_solve_time = 0.0;
+        self.counts = StatusCounts::default();
+    }
+
+    fn fallback_count(&self) -> u64 {
+        self.counts.fallbacks()
+    }
+}
