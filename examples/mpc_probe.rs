@@ -1,16 +1,21 @@
-//! Closed-loop probe of the MPC on scenario S1: MSE, max |vz|, step times, fallbacks.
+//! Closed-loop probe of the MPC on scenario S1, and the accuracy / speed sweep of the
+//! Clarabel settings against the exact solution on the active set (docs/mpc.md).
 //!
-//! `cargo run --release --example mpc_probe -- [horizon] [both|control|state]`
+//! ```text
+//! cargo run --release --example mpc_probe -- run [horizon] [both|control|state]
+//! cargo run --release --example mpc_probe -- sweep [horizon] [stride]
+//! ```
 
+use quad_ctrl::mpc::exact::{active_set, solve_on_active_set};
 use quad_ctrl::mpc::{Mpc, MpcSettings};
 use quad_ctrl::scenario::Scenario;
 use quad_ctrl::sim::simulate;
-use quad_dyn::Quadrotor;
+use quad_dyn::{Quadrotor, State};
+use std::time::Instant;
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().collect();
-    let horizon: usize = args.get(1).map(|s| s.parse()).transpose()?.unwrap_or(50);
-    let which = args.get(2).map(String::as_str).unwrap_or("both");
+type Res<T> = Result<T, Box<dyn std::error::Error>>;
+
+fn run(horizon: usize, which: &str) -> Res<()> {
     let sc = Scenario::s1();
     let model = Quadrotor::new(sc.params)?;
     for (label, state) in [("control-only", false), ("control+state", true)] {
@@ -35,4 +40,200 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     Ok(())
+}
+
+fn sweep(horizon: usize, stride: usize) -> Res<()> {
+    let sc = Scenario::s1();
+    let model = Quadrotor::new(sc.params)?;
+    let base = MpcSettings {
+        horizon,
+        ..MpcSettings::default()
+    };
+    // Recorded closed-loop states (control + state constraints, default settings).
+    let mut rec = Mpc::new(model, sc.reference, base)?;
+    let res = simulate(&mut rec, &sc)?;
+    let states: Vec<(f64, State)> = res
+        .log
+        .t
+        .iter()
+        .zip(res.log.x.iter())
+        .step_by(stride)
+        .map(|(t, x)| (*t, *x))
+        .collect();
+    let hover = model.hover_input();
+    println!(
+        "N={horizon}: {} recorded states (stride {stride})",
+        states.len()
+    );
+    let only = std::env::var("MPC_SWEEP").ok();
+    let variants: Vec<(&str, MpcSettings)> = vec![
+        (
+            "clarabel defaults (tol 1e-8, IR on)",
+            MpcSettings {
+                tol: 1e-8,
+                iterative_refinement: true,
+                ..base
+            },
+        ),
+        ("tol 1e-8, IR off", MpcSettings { tol: 1e-8, ..base }),
+        ("tol 1e-6, IR off", MpcSettings { tol: 1e-6, ..base }),
+        ("tol 1e-9, IR off", MpcSettings { tol: 1e-9, ..base }),
+        ("tol 1e-10, IR off", MpcSettings { tol: 1e-10, ..base }),
+        (
+            "tol 1e-10, IR on",
+            MpcSettings {
+                iterative_refinement: true,
+                ..base
+            },
+        ),
+        ("tol 1e-11, IR off (default)", base),
+        (
+            "hard vz, tol 1e-10",
+            MpcSettings {
+                vz_soft: false,
+                ..base
+            },
+        ),
+        (
+            "control-only, tol 1e-10",
+            MpcSettings {
+                state_constraints: false,
+                ..base
+            },
+        ),
+        (
+            "control-only, tol 1e-8 IR on",
+            MpcSettings {
+                state_constraints: false,
+                tol: 1e-8,
+                iterative_refinement: true,
+                ..base
+            },
+        ),
+        (
+            "absolute coords, tol 1e-10",
+            MpcSettings {
+                relative_to_reference: false,
+                ..base
+            },
+        ),
+        (
+            "absolute coords, tol 1e-8",
+            MpcSettings {
+                relative_to_reference: false,
+                tol: 1e-8,
+                ..base
+            },
+        ),
+        (
+            "control-only, tol 1e-11",
+            MpcSettings {
+                state_constraints: false,
+                tol: 1e-11,
+                ..base
+            },
+        ),
+        (
+            "control-only, tol 1e-10 ktratio 1e-8",
+            MpcSettings {
+                state_constraints: false,
+                tol_ktratio: 1e-8,
+                ..base
+            },
+        ),
+        (
+            "tol 1e-10 ktratio 1e-8",
+            MpcSettings {
+                tol_ktratio: 1e-8,
+                ..base
+            },
+        ),
+        (
+            "control-only, absolute, tol 1e-11",
+            MpcSettings {
+                state_constraints: false,
+                relative_to_reference: false,
+                tol: 1e-11,
+                ..base
+            },
+        ),
+    ];
+    let variants: Vec<_> = variants
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| {
+            only.as_ref()
+                .is_none_or(|o| o.split(',').any(|v| v == i.to_string()))
+        })
+        .map(|(_, v)| v)
+        .collect();
+    for (name, s) in variants {
+        let mut mpc = Mpc::new(model, sc.reference, s)?;
+        let mut times = Vec::new();
+        let (mut iters, mut max_err, mut over6, mut over4, mut fails) = (0u64, 0.0f64, 0, 0, 0);
+        let (mut uncert, mut n_act, mut max_mult) = (0usize, 0usize, 0.0f64);
+        for (t, x) in states.iter() {
+            let start = Instant::now();
+            let u = mpc.control(*t, x)?;
+            times.push(start.elapsed().as_secs_f64());
+            let qp = mpc.qp_data();
+            let act = active_set(&mpc.qp_solution(), qp.n_eq);
+            let exs = solve_on_active_set(&qp, &act)?;
+            if !exs.certified(1e-7) {
+                uncert += 1;
+            }
+            let l = qp.layout;
+            let mut real_active = false;
+            for (r, y) in act.iter().zip(&exs.multipliers) {
+                if !(l.soft && *r >= l.vz_row && (*r - l.vz_row) % 3 == 2) {
+                    real_active = true;
+                }
+                if *r >= l.vz_row {
+                    max_mult = max_mult.max(*y);
+                }
+            }
+            n_act += usize::from(real_active);
+            let ex = [exs.z[0], exs.z[1], exs.z[2], exs.z[3]];
+            iters += mpc.qp_solution().iterations as u64;
+            if mpc.status_counts().fallbacks() > fails {
+                fails = mpc.status_counts().fallbacks();
+            }
+            let mut num: f64 = 0.0;
+            let mut den: f64 = 1e-3;
+            for i in 0..4 {
+                num = num.max((u[i] - hover[i] - ex[i]).abs());
+                den = den.max(ex[i].abs());
+            }
+            let e = num / den;
+            max_err = max_err.max(e);
+            if e > 1e-6 {
+                over6 += 1;
+            }
+            if e > 1e-4 {
+                over4 += 1;
+            }
+        }
+        times.sort_by(|a, b| a.total_cmp(b));
+        println!(
+            "  {name:36} median {:.3} ms  max {:.3} ms  iters/solve {:.1}  max rel err {:.2e}  >1e-6: {over6}  >1e-4: {over4}  fallbacks {fails}  active {n_act} uncertified {uncert} max vz-row multiplier {max_mult:.3e}",
+            times[times.len() / 2] * 1e3,
+            times[times.len() - 1] * 1e3,
+            iters as f64 / times.len() as f64,
+            max_err
+        );
+    }
+    Ok(())
+}
+
+fn main() -> Res<()> {
+    let args: Vec<String> = std::env::args().collect();
+    let mode = args.get(1).map(String::as_str).unwrap_or("run");
+    let horizon: usize = args.get(2).map(|s| s.parse()).transpose()?.unwrap_or(50);
+    match mode {
+        "sweep" => {
+            let stride: usize = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(10);
+            sweep(horizon, stride)
+        }
+        _ => run(horizon, args.get(3).map(String::as_str).unwrap_or("both")),
+    }
 }

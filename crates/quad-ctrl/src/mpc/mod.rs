@@ -19,6 +19,7 @@
 //! Allocation: our code allocates nothing per step; Clarabel 0.11.1 itself makes a small
 //! constant number of allocations per solve (tested in `tests/mpc_alloc.rs`).
 
+pub mod exact;
 mod qp;
 mod settings;
 

@@ -10,6 +10,11 @@
 //! * nonnegative cone, vz rows for `k = 1..N`: soft `vz_k - sigma_k <= vz_max`,
 //!   `-vz_k - sigma_k <= vz_max`, `-sigma_k <= 0` (3 rows), or hard (2 rows, no slack).
 //!
+//! The slack is stored scaled by the penalty, `w_k = soft_penalty * sigma_k` (cost units),
+//! so its linear cost is 1 and the constraint coefficient `-1 / soft_penalty`: the same QP,
+//! but `|q|` is no longer dominated by the penalty, and Clarabel's termination tests, which
+//! are relative to `|q|`, stay tight on the inputs (measured, docs/mpc.md).
+//!
 //! Only `q` (reference preview) and the first 12 entries of `b` (`Ad x_0`) change from
 //! step to step; they are written in place with Clarabel's data-update API.
 
@@ -84,7 +89,7 @@ impl QpLayout {
         (k - 1) * self.stage + NU
     }
 
-    /// Index of the slack `sigma_k`, `k = 1..N` (soft vz only).
+    /// Index of the scaled slack `w_k = soft_penalty * sigma_k`, `k = 1..N` (soft vz only).
     #[inline]
     pub fn sigma(&self, k: usize) -> usize {
         (k - 1) * self.stage + NU + NX
@@ -196,11 +201,12 @@ impl ClarabelQp {
                 if l.soft {
                     let r = l.vz_row + 3 * k;
                     let sg = l.sigma(k + 1);
+                    let c = 1.0 / s.soft_penalty;
                     push(&mut at, r, vz, 1.0);
-                    push(&mut at, r, sg, -1.0);
+                    push(&mut at, r, sg, -c);
                     b[r] = s.vz_max;
                     push(&mut at, r + 1, vz, -1.0);
-                    push(&mut at, r + 1, sg, -1.0);
+                    push(&mut at, r + 1, sg, -c);
                     b[r + 1] = s.vz_max;
                     push(&mut at, r + 2, sg, -1.0);
                     b[r + 2] = 0.0;
@@ -217,7 +223,7 @@ impl ClarabelQp {
         let mut q = vec![0.0; l.n];
         if l.soft {
             for k in 1..=n_steps {
-                q[l.sigma(k)] = s.soft_penalty;
+                q[l.sigma(k)] = 1.0;
             }
         }
         let cones = [

@@ -42,11 +42,13 @@ pub struct MpcSettings {
     /// integrators in the hover model). Keeps the linear cost terms small. Default true.
     pub relative_to_reference: bool,
     /// QP solver tolerance used for Clarabel's `tol_gap_abs`, `tol_gap_rel` and `tol_feas` (-).
-    /// Default 1e-8.
+    /// Default 1e-11 (Clarabel's 1e-8 leaves first-move errors up to 1e-4 relative; see
+    /// `docs/mpc.md`).
     pub tol: f64,
     /// Clarabel's `tol_ktratio` (-). Default 1e-6.
     pub tol_ktratio: f64,
-    /// Iterative refinement of the KKT solves in Clarabel. Default true.
+    /// Iterative refinement of the KKT solves in Clarabel. Default false (measured: no
+    /// accuracy gain on this QP at tol 1e-10, 2-3x the solve time).
     pub iterative_refinement: bool,
     /// Clarabel's maximum number of interior-point iterations. Default 100.
     pub max_iter: u32,
@@ -75,9 +77,9 @@ impl Default for MpcSettings {
             soft_penalty: 1e4,
             limits: RotorLimits::default(),
             relative_to_reference: true,
-            tol: 1e-8,
+            tol: 1e-11,
             tol_ktratio: 1e-6,
-            iterative_refinement: true,
+            iterative_refinement: false,
             max_iter: 100,
             time_limit: f64::INFINITY,
         }

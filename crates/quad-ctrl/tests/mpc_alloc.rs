@@ -1,0 +1,175 @@
+//! Heap allocations of the MPC step after setup, counted by a global allocator wrapper.
+//!
+//! Clarabel 0.11.1 makes a small constant number of allocations per `solve` (its timers
+//! and info bookkeeping); the test shows that the MPC step makes exactly that many, for
+//! every horizon and step, i.e. our own code (reference preview, `q`/`b` update,
+//! solution copy, fallback) allocates nothing.
+#![allow(unsafe_code)]
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
+use quad_ctrl::mpc::{Mpc, MpcSettings};
+use quad_dyn::{AnyReference, Figure8, Params, Quadrotor, Reference, State};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+struct Counting;
+
+static ALLOCS: AtomicU64 = AtomicU64::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// The counter is process-wide: tests in this file take this lock so that they do not
+/// count each other's allocations.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn count<R>(f: impl FnOnce() -> R) -> (R, u64) {
+    let before = ALLOCS.load(Ordering::SeqCst);
+    let r = f();
+    (r, ALLOCS.load(Ordering::SeqCst) - before)
+}
+
+/// Allocations of one `update_q` + `update_b` + `solve` of a bare Clarabel solver on a
+/// tiny unrelated QP (2 variables, one equality, two bounds); with `infeasible`, the
+/// bounds exclude the equality (primal infeasible).
+fn clarabel_per_solve_on(infeasible: bool) -> u64 {
+    let p = CscMatrix::new_from_triplets(2, 2, vec![0, 1], vec![0, 1], vec![1.0, 2.0]);
+    let a = CscMatrix::new_from_triplets(
+        3,
+        2,
+        vec![0, 0, 1, 2],
+        vec![0, 1, 0, 1],
+        vec![1.0, 1.0, 1.0, 1.0],
+    );
+    let settings = DefaultSettings {
+        verbose: false,
+        presolve_enable: false,
+        ..DefaultSettings::default()
+    };
+    let cones = [
+        SupportedConeT::ZeroConeT(1),
+        SupportedConeT::NonnegativeConeT(2),
+    ];
+    let mut s =
+        DefaultSolver::new(&p, &[1.0, -1.0], &a, &[1.0, 2.0, 2.0], &cones, settings).unwrap();
+    s.solve();
+    let mut counts = Vec::new();
+    for k in 0..5 {
+        let q = vec![1.0 + k as f64, -1.0];
+        let b = if infeasible {
+            vec![5.0 + k as f64, 1.0, 1.0]
+        } else {
+            vec![1.0, 2.0 + k as f64, 2.0]
+        };
+        let (_, n) = count(|| {
+            s.update_q(&q).unwrap();
+            s.update_b(&b).unwrap();
+            s.solve();
+        });
+        counts.push(n);
+    }
+    assert!(counts.windows(2).all(|w| w[0] == w[1]), "{counts:?}");
+    if infeasible {
+        assert_eq!(
+            s.solution.status,
+            clarabel::solver::SolverStatus::PrimalInfeasible
+        );
+    }
+    counts[0]
+}
+
+fn clarabel_per_solve() -> u64 {
+    clarabel_per_solve_on(false)
+}
+
+/// Allocations per MPC step along a figure-8 flight (states on the reference, perturbed).
+fn mpc_per_step(horizon: usize, state_constraints: bool) -> Vec<u64> {
+    let model = Quadrotor::new(Params::default()).unwrap();
+    let reference = AnyReference::Figure8(Figure8::default());
+    let settings = MpcSettings {
+        horizon,
+        state_constraints,
+        ..MpcSettings::default()
+    };
+    let mut mpc = Mpc::new(model, reference, settings).unwrap();
+    let mut out = Vec::new();
+    for k in 0..12 {
+        let t = 0.5 * k as f64;
+        let r = reference.sample(t);
+        let mut x = State::zeros();
+        x.fixed_rows_mut::<3>(0).copy_from(&(r.pos + r.vel * 0.05));
+        x.fixed_rows_mut::<3>(3).copy_from(&r.vel);
+        x[6] = 0.02 * (k as f64).sin();
+        let (u, n) = count(|| mpc.control(t, &x));
+        assert!(u.unwrap().iter().all(|v| v.is_finite()));
+        if k >= 2 {
+            out.push(n);
+        }
+    }
+    out
+}
+
+#[test]
+fn mpc_step_allocates_only_clarabels_constant() {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let per_solve = clarabel_per_solve();
+    // A small constant: Clarabel's own bookkeeping.
+    assert!(per_solve <= 16, "Clarabel allocates {per_solve} per solve");
+    for state_constraints in [false, true] {
+        for horizon in [2, 10, 50] {
+            let counts = mpc_per_step(horizon, state_constraints);
+            assert!(
+                counts.iter().all(|&c| c == per_solve),
+                "N = {horizon}, state constraints {state_constraints}: {counts:?} vs Clarabel {per_solve}"
+            );
+        }
+    }
+}
+
+#[test]
+fn fallback_path_allocates_only_clarabels_constant() {
+    // Hard vz bound and a state far outside it: infeasible QP, LQR / shifted fallback.
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let per_solve = clarabel_per_solve_on(true);
+    let model = Quadrotor::new(Params::default()).unwrap();
+    let reference = AnyReference::Figure8(Figure8::default());
+    let settings = MpcSettings {
+        horizon: 20,
+        vz_soft: false,
+        ..MpcSettings::default()
+    };
+    let mut mpc = Mpc::new(model, reference, settings).unwrap();
+    // One solved step first (after it, a plan exists for the shifted fallback).
+    mpc.control(0.0, &State::zeros()).unwrap();
+    let mut x = State::zeros();
+    x[5] = 8.0;
+    for _ in 0..3 {
+        let (u, n) = count(|| mpc.control(1.0, &x));
+        assert!(u.unwrap().iter().all(|v| v.is_finite()));
+        assert!(mpc.status_counts().fallbacks() > 0);
+        assert!(mpc.status_counts().infeasible > 0);
+        assert_eq!(
+            n, per_solve,
+            "fallback step allocated {n}, Clarabel alone {per_solve}"
+        );
+    }
+}
