@@ -66,98 +66,34 @@ fn sweep(horizon: usize, stride: usize) -> Res<()> {
         states.len()
     );
     let only = std::env::var("MPC_SWEEP").ok();
-    let variants: Vec<(&str, MpcSettings)> = vec![
-        (
-            "clarabel defaults (tol 1e-8, IR on)",
-            MpcSettings {
-                tol: 1e-8,
-                iterative_refinement: true,
-                ..base
-            },
-        ),
-        ("tol 1e-8, IR off", MpcSettings { tol: 1e-8, ..base }),
-        ("tol 1e-6, IR off", MpcSettings { tol: 1e-6, ..base }),
-        ("tol 1e-9, IR off", MpcSettings { tol: 1e-9, ..base }),
-        ("tol 1e-10, IR off", MpcSettings { tol: 1e-10, ..base }),
-        (
-            "tol 1e-10, IR on",
-            MpcSettings {
-                iterative_refinement: true,
-                ..base
-            },
-        ),
-        ("tol 1e-11, IR off (default)", base),
-        (
-            "hard vz, tol 1e-10",
-            MpcSettings {
-                vz_soft: false,
-                ..base
-            },
-        ),
-        (
-            "control-only, tol 1e-10",
-            MpcSettings {
-                state_constraints: false,
-                ..base
-            },
-        ),
-        (
-            "control-only, tol 1e-8 IR on",
-            MpcSettings {
-                state_constraints: false,
-                tol: 1e-8,
-                iterative_refinement: true,
-                ..base
-            },
-        ),
-        (
-            "absolute coords, tol 1e-10",
-            MpcSettings {
-                relative_to_reference: false,
-                ..base
-            },
-        ),
-        (
-            "absolute coords, tol 1e-8",
-            MpcSettings {
-                relative_to_reference: false,
-                tol: 1e-8,
-                ..base
-            },
-        ),
-        (
-            "control-only, tol 1e-11",
-            MpcSettings {
-                state_constraints: false,
-                tol: 1e-11,
-                ..base
-            },
-        ),
-        (
-            "control-only, tol 1e-10 ktratio 1e-8",
-            MpcSettings {
-                state_constraints: false,
-                tol_ktratio: 1e-8,
-                ..base
-            },
-        ),
-        (
-            "tol 1e-10 ktratio 1e-8",
-            MpcSettings {
-                tol_ktratio: 1e-8,
-                ..base
-            },
-        ),
-        (
-            "control-only, absolute, tol 1e-11",
-            MpcSettings {
-                state_constraints: false,
-                relative_to_reference: false,
-                tol: 1e-11,
-                ..base
-            },
-        ),
+    // (label, tol, iterative refinement, state constraints, soft, relative coords)
+    #[rustfmt::skip]
+    let table: [(&str, f64, bool, bool, bool, bool); 14] = [
+        ("clarabel defaults (tol 1e-8, IR on)", 1e-8, true, true, true, true),
+        ("tol 1e-8, IR off", 1e-8, false, true, true, true),
+        ("tol 1e-6, IR off", 1e-6, false, true, true, true),
+        ("tol 1e-9, IR off", 1e-9, false, true, true, true),
+        ("tol 1e-10, IR off", 1e-10, false, true, true, true),
+        ("tol 1e-10, IR on", 1e-10, true, true, true, true),
+        ("tol 1e-11, IR off (default)", 1e-11, false, true, true, true),
+        ("tol 1e-11, IR on", 1e-11, true, true, true, true),
+        ("hard vz, tol 1e-11", 1e-11, false, true, false, true),
+        ("control-only, tol 1e-8 IR on", 1e-8, true, false, true, true),
+        ("control-only, tol 1e-10", 1e-10, false, false, true, true),
+        ("control-only, tol 1e-11", 1e-11, false, false, true, true),
+        ("absolute coords, tol 1e-8", 1e-8, false, true, true, false),
+        ("absolute coords, tol 1e-11", 1e-11, false, true, true, false),
     ];
+    let mut variants: Vec<(&str, MpcSettings)> = Vec::new();
+    for &(name, tol, ir, sc, soft, rel) in &table {
+        let mut v = base;
+        v.tol = tol;
+        v.iterative_refinement = ir;
+        v.state_constraints = sc;
+        v.vz_soft = soft;
+        v.relative_to_reference = rel;
+        variants.push((name, v));
+    }
     let variants: Vec<_> = variants
         .into_iter()
         .enumerate()
