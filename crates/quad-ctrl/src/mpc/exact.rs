@@ -126,7 +126,7 @@ pub fn solve_on_active_set(qp: &QpData<'_>, active: &[usize]) -> Result<ExactSol
     rhs.rows_mut(0, nf).copy_from(&(-&g));
     for (r, &row) in active.iter().enumerate() {
         let arow = a.row(row);
-        let c = &arow * &t;
+        let c = arow * &t;
         kkt.view_mut((nf + r, 0), (1, nf)).copy_from(&c);
         kkt.view_mut((0, nf + r), (nf, 1)).copy_from(&c.transpose());
         rhs[nf + r] = qp.b[row] - (arow * &z0)[0];

@@ -223,19 +223,16 @@ impl Mpc {
         check_obs("state", x.as_slice())?;
         check_obs("time", &[t])?;
         let start = Instant::now();
+        // 1. The QP data of this step (reference preview in q, Ad x0 in b).
         let origin = self.write_qp(t, x);
+        // 2. Solve. (A certified fast path, issue 5, goes in front of Clarabel here: it
+        //    reads `qp_data()`, and on success stores its primal vector with `accept_plan`.)
         let status = self.qp.solve();
         self.last_solver_status = status;
         let sol = &self.qp.solver.solution;
-        let ok = status == SolverStatus::Solved && sol.x.iter().all(|v| v.is_finite());
-        let u = if ok {
+        let u = if status == SolverStatus::Solved && sol.x.iter().all(|v| v.is_finite()) {
             self.plan.copy_from_slice(&sol.x);
-            self.plan_valid = true;
-            self.plan_age = 0;
-            self.plan_origin = origin;
-            self.counts.solved += 1;
-            self.last_status = MpcStatus::Solved;
-            self.planned_move(0)
+            self.accept_plan(origin)
         } else {
             match status {
                 SolverStatus::MaxIterations => self.counts.max_iterations += 1,
@@ -247,10 +244,22 @@ impl Mpc {
                 SolverStatus::AlmostSolved => self.counts.almost_solved += 1,
                 _ => self.counts.numerical += 1,
             }
+            // 3. Fallback: shifted previous plan, else saturated LQR.
             self.fallback(t, x)
         };
         self.last_solve_time = start.elapsed().as_secs_f64();
         Ok(u)
+    }
+
+    /// `self.plan` holds a new optimal primal vector written relative to `origin`:
+    /// make it the current plan and return its first move.
+    fn accept_plan(&mut self, origin: Vector3<f64>) -> Input {
+        self.plan_valid = true;
+        self.plan_age = 0;
+        self.plan_origin = origin;
+        self.counts.solved += 1;
+        self.last_status = MpcStatus::Solved;
+        self.planned_move(0)
     }
 
     /// Write `b[0..12] = Ad x_0` and the reference preview into `q`; returns the origin
