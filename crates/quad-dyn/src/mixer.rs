@@ -26,7 +26,8 @@ pub type Wrench = Vector4<f64>;
 pub struct Mixer {
     /// `[T, Mx, My, Mz]^T = M u`.
     pub matrix: SMatrix<f64, 4, NU>,
-    /// Exact inverse of `matrix`.
+    /// Exact inverse of `matrix` when `km > 0`; with `km = 0` (no yaw
+    /// authority) its yaw column is zero, so `thrusts` ignores `Mz`.
     pub inverse: SMatrix<f64, NU, 4>,
 }
 

@@ -15,6 +15,9 @@ use rand_distr::{Distribution, StandardNormal};
 pub const BAND_COMPONENTS: usize = 16;
 
 /// Deterministic part of the disturbance.
+// `Band` is ~800 bytes inline; boxing it would make the profile non-`Copy` and
+// put it behind a pointer on the per-step path, for no gain at this size.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum WindProfile {
     /// No force.
