@@ -65,6 +65,71 @@ fn euler_rate_matrix_partials(euler: &Vector3<f64>) -> (Matrix3<f64>, Matrix3<f6
     (dphi, dtheta)
 }
 
+/// Sines and cosines of the Euler angles, computed once per evaluation.
+#[derive(Clone, Copy)]
+struct Trig {
+    sf: f64,
+    cf: f64,
+    st: f64,
+    ct: f64,
+    sp: f64,
+    cp: f64,
+}
+
+impl Trig {
+    #[inline]
+    fn new(euler: &Vector3<f64>) -> Self {
+        let (sf, cf) = euler[0].sin_cos();
+        let (st, ct) = euler[1].sin_cos();
+        let (sp, cp) = euler[2].sin_cos();
+        Self {
+            sf,
+            cf,
+            st,
+            ct,
+            sp,
+            cp,
+        }
+    }
+
+    /// Third column of `R` (eq. 2.8): the thrust direction in the inertial frame.
+    #[inline]
+    fn thrust_dir(&self) -> Vector3<f64> {
+        Vector3::new(
+            self.cf * self.cp * self.st + self.sf * self.sp,
+            self.cf * self.st * self.sp - self.cp * self.sf,
+            self.ct * self.cf,
+        )
+    }
+
+    /// `W(eta)` of eq. 2.13.
+    #[inline]
+    fn w(&self) -> Matrix3<f64> {
+        let Self { sf, cf, st, ct, .. } = *self;
+        #[rustfmt::skip]
+        let w = Matrix3::new(
+            1.0, 0.0, -st,
+            0.0, cf,  ct * sf,
+            0.0, -sf, cf * ct,
+        );
+        w
+    }
+
+    /// `W(eta)^{-1}` in closed form (`det W = cos theta`; non-finite at gimbal lock).
+    #[inline]
+    fn w_inv(&self) -> Matrix3<f64> {
+        let Self { sf, cf, st, ct, .. } = *self;
+        let sec = 1.0 / ct;
+        #[rustfmt::skip]
+        let wi = Matrix3::new(
+            1.0, sf * st * sec, cf * st * sec,
+            0.0, cf,            -sf,
+            0.0, sf * sec,      cf * sec,
+        );
+        wi
+    }
+}
+
 /// The rotational terms of eq. 2.29 at one state: `J(eta)`, `J'(eta) eta'` and `dL/deta`.
 #[derive(Debug, Clone, Copy)]
 pub struct RotationalTerms {
@@ -83,6 +148,7 @@ pub struct RotationalTerms {
 pub struct Quadrotor {
     params: Params,
     inertia: Matrix3<f64>,
+    inv_inertia: Vector3<f64>,
     mixer: Mixer,
 }
 
@@ -93,6 +159,7 @@ impl Quadrotor {
         Ok(Self {
             params,
             inertia: Matrix3::from_diagonal(&Vector3::new(params.ix, params.iy, params.iz)),
+            inv_inertia: Vector3::new(1.0 / params.ix, 1.0 / params.iy, 1.0 / params.iz),
             mixer: Mixer::new(&params)?,
         })
     }
@@ -159,11 +226,51 @@ impl Quadrotor {
         let acc = (-p.drag * vel + f_ext) / p.mass - Vector3::new(0.0, 0.0, p.g);
         dx.fixed_rows_mut::<3>(IDX_VEL).copy_from(&acc);
         dx.fixed_rows_mut::<3>(IDX_EUL).copy_from(&rates);
-        let rt = self.rotational_terms(&euler, &rates);
-        let rhs = rt.dl_deta - rt.jdot_etadot;
-        let etadd = solve3(&rt.j, &rhs);
+        let etadd = self.euler_accel(&Trig::new(&euler), &rates, &Vector3::zeros());
         dx.fixed_rows_mut::<3>(IDX_RATE).copy_from(&etadd);
         dx
+    }
+
+    /// `eta'' = J^{-1} (W^T M_B + dL/deta - J' eta')` (eq. 2.29, corrected).
+    ///
+    /// Same terms as [`Quadrotor::rotational_terms`], evaluated without forming
+    /// `J`: with `J = W^T I W`, `J^{-1} = W^{-1} I^{-1} W^{-T}` and `W^{-1}` is
+    /// closed-form.
+    #[inline]
+    fn euler_accel(&self, tr: &Trig, rates: &Vector3<f64>, m_b: &Vector3<f64>) -> Vector3<f64> {
+        let Trig { sf, cf, st, ct, .. } = *tr;
+        let (fd, td) = (rates[0], rates[1]);
+        let w = tr.w();
+        // dW/dphi eta' and dW/dtheta eta' (W does not depend on psi)
+        let dwf_r = Vector3::new(
+            0.0,
+            -sf * rates[1] + ct * cf * rates[2],
+            -cf * rates[1] - sf * ct * rates[2],
+        );
+        let dwt_r = Vector3::new(-ct * rates[2], -st * sf * rates[2], -cf * st * rates[2]);
+        let omega = w * rates;
+        let i_omega = self.inertia * omega;
+        // W' eta' and W'^T (I omega), W' = dW/dphi phi' + dW/dtheta theta'
+        let wdot_r = dwf_r * fd + dwt_r * td;
+        #[rustfmt::skip]
+        let wdot = Matrix3::new(
+            0.0, 0.0,      -ct * td,
+            0.0, -sf * fd, ct * cf * fd - st * sf * td,
+            0.0, -cf * fd, -sf * ct * fd - cf * st * td,
+        );
+        // J' eta' = W'^T I W eta' + W^T I W' eta'
+        let jdot_r = wdot.transpose() * i_omega + w.transpose() * (self.inertia * wdot_r);
+        let dl = Vector3::new(i_omega.dot(&dwf_r), i_omega.dot(&dwt_r), 0.0);
+        let rhs = w.transpose() * m_b + dl - jdot_r;
+        let wi = tr.w_inv();
+        // W^{-T} rhs, then I^{-1}, then W^{-1}
+        let b = wi.transpose() * rhs;
+        let b = Vector3::new(
+            b[0] * self.inv_inertia[0],
+            b[1] * self.inv_inertia[1],
+            b[2] * self.inv_inertia[2],
+        );
+        wi * b
     }
 
     /// Input matrix `g(x)` of eq. 2.31 (12 x 4), with the corrected moment map
@@ -171,14 +278,13 @@ impl Quadrotor {
     pub fn input_matrix(&self, x: &State) -> SMatrix<f64, NX, NU> {
         let p = &self.params;
         let euler = x.fixed_rows::<3>(IDX_EUL).into_owned();
-        let r = rotation(&euler);
-        let w = euler_rate_matrix(&euler);
-        let j = w.transpose() * self.inertia * w;
+        let tr = Trig::new(&euler);
         let mut g = SMatrix::<f64, NX, NU>::zeros();
-        let thrust_dir = r.column(2) / p.mass;
+        let thrust_dir = tr.thrust_dir() / p.mass;
         let g_eta = self.mixer.matrix.fixed_rows::<3>(1).into_owned();
-        let wt_g = w.transpose() * g_eta;
-        let rot = solve3_mat(&j, &wt_g);
+        // J^{-1} W^T G_eta = W^{-1} I^{-1} G_eta
+        let ig = Matrix3::from_diagonal(&self.inv_inertia) * g_eta;
+        let rot = tr.w_inv() * ig;
         for k in 0..NU {
             g.fixed_view_mut::<3, 1>(IDX_VEL, k).copy_from(&thrust_dir);
             g.fixed_view_mut::<3, 1>(IDX_RATE, k)
@@ -190,24 +296,24 @@ impl Quadrotor {
     /// Full derivative `x' = f(x) + g(x) u` with an external inertial force (N).
     ///
     /// Computed without forming `g(x)`: the thrust acts along the body z axis
-    /// and the generalized moment is `W^T M_B`.
+    /// and the generalized moment is `W^T M_B`. The Euler-angle model is
+    /// singular at `theta = +-pi/2` (gimbal lock, `det W = cos theta`): there
+    /// the angular part is huge or non-finite; keep `|theta| < pi/2`.
     pub fn derivative(&self, x: &State, u: &Input, f_ext: &Vector3<f64>) -> State {
         let p = &self.params;
         let vel = x.fixed_rows::<3>(IDX_VEL).into_owned();
         let euler = x.fixed_rows::<3>(IDX_EUL).into_owned();
         let rates = x.fixed_rows::<3>(IDX_RATE).into_owned();
         let wrench = self.mixer.wrench(u);
-        let r = rotation(&euler);
+        let tr = Trig::new(&euler);
         let mut dx = State::zeros();
         dx.fixed_rows_mut::<3>(0).copy_from(&vel);
-        let acc =
-            (r.column(2) * wrench[0] - p.drag * vel + f_ext) / p.mass - Vector3::new(0.0, 0.0, p.g);
+        let acc = (tr.thrust_dir() * wrench[0] - p.drag * vel + f_ext) / p.mass
+            - Vector3::new(0.0, 0.0, p.g);
         dx.fixed_rows_mut::<3>(IDX_VEL).copy_from(&acc);
         dx.fixed_rows_mut::<3>(IDX_EUL).copy_from(&rates);
-        let rt = self.rotational_terms(&euler, &rates);
         let m_b = Vector3::new(wrench[1], wrench[2], wrench[3]);
-        let rhs = rt.w.transpose() * m_b + rt.dl_deta - rt.jdot_etadot;
-        let etadd = solve3(&rt.j, &rhs);
+        let etadd = self.euler_accel(&tr, &rates, &m_b);
         dx.fixed_rows_mut::<3>(IDX_RATE).copy_from(&etadd);
         dx
     }
@@ -223,26 +329,5 @@ impl Quadrotor {
         check_finite("u", u.as_slice())?;
         check_finite("wind", f_ext.as_slice())?;
         Ok(self.derivative(x, u, f_ext))
-    }
-}
-
-/// Solve `J v = b` for the 3x3 symmetric positive-definite `J(eta)`.
-///
-/// `J = W^T I W` is singular only at `theta = +-pi/2` (gimbal lock), where
-/// the Euler-angle model itself is undefined; the result is then non-finite
-/// and callers that need a guarantee check for it.
-#[inline]
-fn solve3(j: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
-    match j.cholesky() {
-        Some(c) => c.solve(b),
-        None => Vector3::repeat(f64::NAN),
-    }
-}
-
-#[inline]
-fn solve3_mat(j: &Matrix3<f64>, b: &SMatrix<f64, 3, NU>) -> SMatrix<f64, 3, NU> {
-    match j.cholesky() {
-        Some(c) => c.solve(b),
-        None => SMatrix::<f64, 3, NU>::repeat(f64::NAN),
     }
 }
