@@ -1,1 +1,217 @@
-fn main() {}
+//! Scenario S1 (the report's figure-8 in wind) with any controller.
+//!
+//! ```text
+//! cargo run --release --example figure8 -- --ctrl andi
+//! cargo run --release --example figure8 -- --ctrl mpc --horizon 50 --wind band --csv out.csv
+//! ```
+#![allow(clippy::print_stdout)]
+
+use clap::{Parser, ValueEnum};
+use quad_ctrl::scenario::{Scenario, WindSpec};
+use quad_ctrl::sim::{simulate, SimResult};
+use quad_ctrl::Controller;
+use quad_dyn::Quadrotor;
+use std::io::Write;
+use std::process::ExitCode;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Ctrl {
+    Lqr,
+    Ndi,
+    Andi,
+    Mpc,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Wind {
+    None,
+    Sine,
+    Band,
+    Noise,
+}
+
+/// Run scenario S1 (figure-8, A = 20 m, in the report's 5 N sine gust) and print a summary.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    /// Controller.
+    #[arg(long, value_enum, default_value = "andi")]
+    ctrl: Ctrl,
+    /// Simulated time (s).
+    #[arg(long, default_value_t = 100.0)]
+    duration: f64,
+    /// Disturbance: none, the report's sine gust, band-limited random, or white force noise.
+    #[arg(long, value_enum, default_value = "sine")]
+    wind: Wind,
+    /// Seed of every random source.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Control rate (Hz); 1000 / rate must be an integer (plant step 1 ms).
+    #[arg(long, default_value_t = 50.0)]
+    rate: f64,
+    /// MPC horizon (steps).
+    #[arg(long, default_value_t = 50)]
+    horizon: usize,
+    /// MPC without the vertical-speed constraint (the report's Table 4.1 configuration).
+    #[arg(long)]
+    no_state_constraints: bool,
+    /// Write the whole log as CSV to this path.
+    #[arg(long)]
+    csv: Option<std::path::PathBuf>,
+}
+
+fn build(args: &Args, sc: &Scenario) -> Result<Box<dyn Controller>, String> {
+    let model = Quadrotor::new(sc.params).map_err(|e| e.to_string())?;
+    let opts = quad_ctrl::factory::Options {
+        dt: sc.control_dt(),
+        horizon: args.horizon,
+        state_constraints: !args.no_state_constraints,
+    };
+    let name = match args.ctrl {
+        Ctrl::Lqr => "lqr",
+        Ctrl::Ndi => "ndi",
+        Ctrl::Andi => "andi",
+        Ctrl::Mpc => "mpc",
+    };
+    quad_ctrl::factory::build(name, model, sc, &opts).map_err(|e| e.to_string())
+}
+
+fn write_csv(path: &std::path::Path, r: &SimResult) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let s = [
+        "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
+    ];
+    write!(f, "t")?;
+    for n in s {
+        write!(f, ",{n}")?;
+    }
+    for n in s.iter().take(6) {
+        write!(f, ",{n}_ref")?;
+    }
+    write!(f, ",u1,u2,u3,u4,rpm1,rpm2,rpm3,rpm4,wind_x,wind_y,wind_z")?;
+    write!(
+        f,
+        ",wind_est_x,wind_est_y,wind_est_z,saturated,compute_time"
+    )?;
+    writeln!(f)?;
+    let log = &r.log;
+    for k in 0..log.t.len() {
+        write!(f, "{}", log.t[k])?;
+        for v in log.x[k].iter() {
+            write!(f, ",{v}")?;
+        }
+        for v in log.x_ref[k].iter().take(6) {
+            write!(f, ",{v}")?;
+        }
+        for v in log.u[k]
+            .iter()
+            .chain(log.rpm[k].iter())
+            .chain(log.wind[k].iter())
+        {
+            write!(f, ",{v}")?;
+        }
+        match &log.wind_est {
+            Some(w) => write!(f, ",{},{},{}", w[k][0], w[k][1], w[k][2])?,
+            None => write!(f, ",,,")?,
+        }
+        writeln!(f, ",{},{}", u8::from(log.saturated[k]), log.compute_time[k])?;
+    }
+    f.flush()
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let mut sc = Scenario::s1();
+    sc.duration = args.duration;
+    sc.seed = args.seed;
+    sc.control_rate = args.rate;
+    sc.wind = match args.wind {
+        Wind::None => WindSpec::None,
+        Wind::Sine => WindSpec::Sine,
+        Wind::Band => WindSpec::default_band(),
+        Wind::Noise => WindSpec::default_noise(),
+    };
+    if let Err(e) = sc.validate() {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
+    let mut ctrl = match build(&args, &sc) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let res = match simulate(ctrl.as_mut(), &sc) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let m = &res.metrics;
+    println!(
+        "quadrs figure-8: ctrl={} duration={} s wind={:?} seed={} rate={} Hz",
+        ctrl.name(),
+        sc.duration,
+        args.wind,
+        sc.seed,
+        sc.control_rate
+    );
+    println!();
+    println!("| metric | x | y | z |");
+    println!("|---|---|---|---|");
+    println!(
+        "| MSE (m^2) | {:.5} | {:.5} | {:.5} |",
+        m.mse[0], m.mse[1], m.mse[2]
+    );
+    println!(
+        "| RMS (m) | {:.4} | {:.4} | {:.4} |",
+        m.rms[0], m.rms[1], m.rms[2]
+    );
+    println!(
+        "| max error (m) | {:.4} | {:.4} | {:.4} |",
+        m.max_error[0], m.max_error[1], m.max_error[2]
+    );
+    println!();
+    println!(
+        "rotor speed range     : {:.1} .. {:.1} rpm",
+        m.rpm_range.0, m.rpm_range.1
+    );
+    println!("time in saturation    : {:.2} s", m.saturation_time);
+    println!(
+        "max |vz|              : {:.3} m/s (limit 1.5)",
+        m.max_abs_vz
+    );
+    println!("control effort        : {:.2} N^2 s", m.control_effort);
+    match m.wind_est_rms {
+        Some(w) => println!("wind estimate RMS err : {w:.3} N (after t = 10 s)"),
+        None => println!("wind estimate RMS err : n/a (controller estimates no wind)"),
+    }
+    println!(
+        "compute time per step : median {:.1} us, max {:.1} us",
+        m.compute_median * 1e6,
+        m.compute_max * 1e6
+    );
+    println!(
+        "controller errors     : {}, fallbacks: {}{}",
+        res.controller_errors,
+        res.fallbacks,
+        if res.diverged {
+            ", DIVERGED (run stopped early)"
+        } else {
+            ""
+        }
+    );
+    if let Some(path) = &args.csv {
+        if let Err(e) = write_csv(path, &res) {
+            eprintln!("error: cannot write {}: {e}", path.display());
+            return ExitCode::from(1);
+        }
+        println!("log written to {}", path.display());
+    }
+    if res.diverged {
+        return ExitCode::from(1);
+    }
+    ExitCode::SUCCESS
+}

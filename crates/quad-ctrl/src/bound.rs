@@ -1,1 +1,207 @@
-//! (in progress)
+//! Ultimate-bound study (report sections 4.5 and 6.6), done with a well-posed `P`.
+//!
+//! The quadrotor hovers at a point under additive white Gaussian force noise of
+//! standard deviation `sigma` (N per axis, a new sample every plant step). With the
+//! error `e = x - x_ref` at the control instants, `V(e) = e^T P e` where `P` solves the
+//! Lyapunov equation of the **closed-loop** linearization with `Q = I`.
+//!
+//! Erratum: the report takes `P` from "the linearized A" with `Q = I`; the open-loop
+//! hover linearization has eigenvalues at 0 (positions, yaw are integrators), so
+//! `A^T P + P A = -I` has no solution. The loop is sampled (zero-order hold at the
+//! control period `T`), so the closed-loop linearization used here is the discrete one
+//! `A_cl = Ad - Bd K`, where `K = -du/dx` is the controller's gain at hover (exact for
+//! LQR; taken by finite differences of the controller's step for the others), and `P`
+//! solves `A_cl^T P A_cl - P + I = 0`.
+//!
+//! The linear prediction: the noise held over each plant step `h` enters the sampled
+//! model as `w_k = sum_j Ah^(n-1-j) Gh f_j` (`n = T / h`, `(Ah, Gh)` the ZOH model of the
+//! force input at `h`), with covariance `Wd = sigma^2 sum_j Ah^j Gh Gh^T Ah^jT`. The stationary
+//! covariance solves `S = A_cl S A_cl^T + Wd`, and `E[V] = trace(P S)`, which scales with
+//! `sigma^2`. For controllers with internal state (NDI integrators, ANDI's filter) the static
+//! gain ignores that state, so their prediction is approximate.
+
+use crate::controller::{Controller, Observation};
+use crate::error::CtrlError;
+use crate::factory::{build, Options};
+use crate::linalg::lyapunov_discrete;
+use crate::scenario::{Scenario, WindSpec};
+use crate::sim::simulate;
+use nalgebra::{SMatrix, Vector3};
+use quad_dyn::{discretize, linearize_hover, AnyReference, Hover, MatA, Quadrotor, State, NU, NX};
+
+/// Settings of an ultimate-bound sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundSettings {
+    /// Hover point (m). Default (0, 0, 10).
+    pub hover: Vector3<f64>,
+    /// Run length per sigma (s). Default 60.
+    pub duration: f64,
+    /// Time discarded as the transient before the supremum and mean are taken (s). Default 5.
+    pub settle: f64,
+    /// Seed. Default 0.
+    pub seed: u64,
+    /// Controller options (rate from the scenario).
+    pub options: Options,
+}
+
+impl Default for BoundSettings {
+    fn default() -> Self {
+        Self {
+            hover: Vector3::new(0.0, 0.0, 10.0),
+            duration: 60.0,
+            settle: 5.0,
+            seed: 0,
+            options: Options::default(),
+        }
+    }
+}
+
+/// Result of a sweep: one entry per sigma.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundResult {
+    /// Noise standard deviations (N).
+    pub sigma: Vec<f64>,
+    /// Supremum of `V` after the transient (the report's ultimate bound).
+    pub bound: Vec<f64>,
+    /// Mean of `V` after the transient.
+    pub mean_v: Vec<f64>,
+    /// Linear-theory prediction `trace(P S)` of the mean.
+    pub predicted: Vec<f64>,
+    /// The Lyapunov matrix `P` used.
+    pub p: SMatrix<f64, NX, NX>,
+    /// Closed-loop state matrix `A_cl` (sampled at the control period).
+    pub a_cl: MatA,
+}
+
+/// Static gain `K = -du/dx` of a controller at a hover state, by central differences
+/// on freshly reset copies of the controller (perfect observation, `last_input` hover).
+fn controller_gain(
+    ctrl: &mut dyn Controller,
+    x_hover: &State,
+    u_hover: &quad_dyn::Input,
+) -> Result<SMatrix<f64, NU, NX>, CtrlError> {
+    let mut k = SMatrix::<f64, NU, NX>::zeros();
+    for j in 0..NX {
+        let h = 1e-5;
+        let mut xp = *x_hover;
+        xp[j] += h;
+        let mut xm = *x_hover;
+        xm[j] -= h;
+        ctrl.reset();
+        let up = ctrl.step(0.0, &Observation::perfect(xp, *u_hover))?;
+        ctrl.reset();
+        let um = ctrl.step(0.0, &Observation::perfect(xm, *u_hover))?;
+        k.set_column(j, &(-(up - um) / (2.0 * h)));
+    }
+    ctrl.reset();
+    Ok(k)
+}
+
+/// Run the sweep for controller `name` (`"lqr" | "ndi" | "andi" | "mpc"`) over `sigmas` (N).
+pub fn ultimate_bound(
+    name: &str,
+    sigmas: &[f64],
+    settings: &BoundSettings,
+) -> Result<BoundResult, CtrlError> {
+    if sigmas.is_empty() {
+        return Err(CtrlError::InvalidSetting {
+            name: "sigmas",
+            reason: "must not be empty",
+        });
+    }
+    if !sigmas.iter().all(|s| s.is_finite() && *s >= 0.0) {
+        return Err(CtrlError::InvalidSetting {
+            name: "sigmas",
+            reason: "every sigma must be finite and >= 0",
+        });
+    }
+    if !(settings.settle.is_finite()
+        && settings.settle >= 0.0
+        && settings.settle < settings.duration)
+    {
+        return Err(CtrlError::InvalidSetting {
+            name: "settle",
+            reason: "must be finite, >= 0 and shorter than the duration",
+        });
+    }
+    let hover = AnyReference::Hover(Hover::new(settings.hover, 0.0)?);
+    let mut base = Scenario::s1();
+    base.reference = hover;
+    base.duration = settings.duration;
+    base.seed = settings.seed;
+    base.x0 = crate::sim::reference_state(&quad_dyn::Reference::sample(&hover, 0.0));
+    base.validate()?;
+    let model = Quadrotor::new(base.params)?;
+    let u_hover = model.hover_input();
+    let tc = base.control_dt();
+    let h = base.plant_dt;
+    let n_sub = base.substeps()?;
+
+    // closed-loop linearization
+    let mut probe = build(name, model, &base, &settings.options)?;
+    let k = controller_gain(probe.as_mut(), &base.x0, &u_hover)?;
+    let (a, b) = linearize_hover(&model, 0.0);
+    let (ad, bd) = discretize(&a, &b, tc)?;
+    let a_cl = ad - bd * k;
+    let p = lyapunov_discrete(&a_cl, &SMatrix::<f64, NX, NX>::identity())?;
+    if p.cholesky().is_none() {
+        return Err(CtrlError::Numerical {
+            what: "ultimate bound",
+            reason: "closed-loop linearization is not stable (P not positive definite)",
+        });
+    }
+    // force input matrix G = dx'/dF = [0; I/m; 0; 0]
+    let mut g = SMatrix::<f64, NX, 3>::zeros();
+    for i in 0..3 {
+        g[(3 + i, i)] = 1.0 / base.params.mass;
+    }
+    let (ah, gh) = discretize(&a, &g, h)?;
+    let mut wd_unit = MatA::zeros();
+    let mut phi = MatA::identity();
+    for _ in 0..n_sub {
+        let col = phi * gh;
+        wd_unit += col * col.transpose();
+        phi = ah * phi;
+    }
+    // S = A_cl S A_cl^T + Wd  <=>  (A_cl^T)^T S A_cl^T - S + Wd = 0
+    let s_unit = lyapunov_discrete(&a_cl.transpose(), &wd_unit)?;
+    let tr_unit = (p * s_unit).trace();
+
+    let mut out = BoundResult {
+        sigma: sigmas.to_vec(),
+        bound: Vec::with_capacity(sigmas.len()),
+        mean_v: Vec::with_capacity(sigmas.len()),
+        predicted: Vec::with_capacity(sigmas.len()),
+        p,
+        a_cl,
+    };
+    for &sigma in sigmas {
+        let mut sc = base;
+        sc.wind = WindSpec::Noise { sigma };
+        let mut ctrl = build(name, model, &sc, &settings.options)?;
+        let res = simulate(ctrl.as_mut(), &sc)?;
+        if res.diverged {
+            return Err(CtrlError::Numerical {
+                what: "ultimate bound",
+                reason: "closed loop diverged under noise",
+            });
+        }
+        let mut sup: f64 = 0.0;
+        let mut sum = 0.0;
+        let mut count = 0usize;
+        for (t, x) in res.log.t.iter().zip(res.log.x.iter()) {
+            if *t < settings.settle {
+                continue;
+            }
+            let e = x - base.x0;
+            let v = (e.transpose() * p * e)[0];
+            sup = sup.max(v);
+            sum += v;
+            count += 1;
+        }
+        out.bound.push(sup);
+        out.mean_v.push(sum / count.max(1) as f64);
+        out.predicted.push(tr_unit * sigma * sigma);
+    }
+    Ok(out)
+}

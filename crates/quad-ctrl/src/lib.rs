@@ -13,6 +13,7 @@ pub mod bound;
 pub mod controller;
 pub mod error;
 pub mod estimation;
+pub mod factory;
 pub mod linalg;
 pub mod lqr;
 pub mod metrics;

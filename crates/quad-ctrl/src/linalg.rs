@@ -135,6 +135,42 @@ pub fn lyapunov_continuous<const N: usize>(
     Ok((p + p.transpose()) * 0.5)
 }
 
+/// Solve the discrete Lyapunov (Stein) equation `A^T P A - P + Q = 0` for `P` by the
+/// Kronecker form `(A^T (x) A^T - I) vec(P) = -vec(Q)` and a dense LU solve.
+/// A Schur-stable `A` gives the unique solution `P = sum_k (A^T)^k Q A^k`.
+pub fn lyapunov_discrete<const N: usize>(
+    a: &SMatrix<f64, N, N>,
+    q: &SMatrix<f64, N, N>,
+) -> Result<SMatrix<f64, N, N>, CtrlError> {
+    let n = N;
+    let mut big = DMatrix::<f64>::zeros(n * n, n * n);
+    // (A^T P A)[i, j] = sum_{k,l} A[k, i] P[k, l] A[l, j]
+    for j in 0..n {
+        for i in 0..n {
+            let row = i + n * j;
+            big[(row, row)] -= 1.0;
+            for l in 0..n {
+                for k in 0..n {
+                    big[(row, k + n * l)] += a[(k, i)] * a[(l, j)];
+                }
+            }
+        }
+    }
+    let rhs = DMatrix::<f64>::from_iterator(n * n, 1, q.iter().map(|v| -v));
+    let sol = big.lu().solve(&rhs).ok_or(CtrlError::Numerical {
+        what: "discrete Lyapunov equation",
+        reason: "singular (A has eigenvalues with lambda_i lambda_j = 1)",
+    })?;
+    let p = SMatrix::<f64, N, N>::from_iterator(sol.iter().copied());
+    if !p.iter().all(|v| v.is_finite()) {
+        return Err(CtrlError::Numerical {
+            what: "discrete Lyapunov equation",
+            reason: "non-finite solution",
+        });
+    }
+    Ok((p + p.transpose()) * 0.5)
+}
+
 /// Spectral abscissa proxy: true when every eigenvalue of `a` has a negative real part,
 /// tested via the Lyapunov equation with `Q = I` (positive-definite solution iff Hurwitz).
 pub fn is_hurwitz<const N: usize>(a: &SMatrix<f64, N, N>) -> bool {
@@ -230,6 +266,17 @@ mod tests {
             .unwrap();
         assert!((p1[0] - 3.0).abs() < 1e-14);
         assert!(is_hurwitz(&a));
+        // discrete: residual and the series sum_k (A^T)^k Q A^k for a Schur-stable A
+        let ad = a * 0.2 + Matrix3::identity() * 0.3;
+        let pd = lyapunov_discrete(&ad, &q).unwrap();
+        assert!((ad.transpose() * pd * ad - pd + q).norm() < 1e-12);
+        let mut series = Matrix3::<f64>::zeros();
+        let mut ak = Matrix3::<f64>::identity();
+        for _ in 0..400 {
+            series += ak.transpose() * q * ak;
+            ak *= ad;
+        }
+        assert!((series - pd).norm() < 1e-10 * pd.norm());
         assert!(!is_hurwitz(&Matrix2::new(0.1, 0.0, 0.0, -1.0)));
     }
 }

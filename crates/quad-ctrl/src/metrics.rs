@@ -67,9 +67,9 @@ impl Metrics {
         let wind_est_rms = log.wind_est.as_ref().map(|w| {
             let mut s = 0.0;
             let mut c = 0usize;
-            for k in 0..log.t.len() {
-                if log.t[k] >= WIND_EST_SETTLE {
-                    s += (w[k] - log.wind[k]).norm_squared();
+            for ((t, est), truth) in log.t.iter().zip(w.iter()).zip(log.wind.iter()) {
+                if *t >= WIND_EST_SETTLE {
+                    s += (est - truth).norm_squared();
                     c += 1;
                 }
             }

@@ -27,7 +27,7 @@ pub struct SimLog {
     pub wind: Vec<Vector3<f64>>,
     /// The controller's wind estimate (N), if it estimates one.
     pub wind_est: Option<Vec<Vector3<f64>>>,
-    /// Whether any rotor command was clamped by the actuator limits.
+    /// Whether any rotor was at an actuator limit (clamped by the plant or by the controller).
     pub saturated: Vec<bool>,
     /// Wall-clock time spent in `Controller::step` (s).
     pub compute_time: Vec<f64>,
@@ -74,6 +74,8 @@ pub fn simulate<C: Controller + ?Sized>(
     let h = scenario.plant_dt;
     let tc = scenario.control_dt();
     let p = scenario.params;
+    let lo = scenario.limits.thrust_min(&p);
+    let hi = scenario.limits.thrust_max(&p);
 
     let estimates_wind = ctrl.wind_estimate().is_some();
     let mut log = SimLog {
@@ -111,6 +113,10 @@ pub fn simulate<C: Controller + ?Sized>(
         };
         let (u_sat, clamped) = scenario.limits.saturate(&p, &u_cmd);
         u_applied = u_sat;
+        // "in saturation": clamped here, or already at a limit (clamped by the controller)
+        let at_limit = u_applied
+            .iter()
+            .any(|f| (f - lo).abs() <= 1e-9 * hi || (f - hi).abs() <= 1e-9 * hi);
 
         log.t.push(t);
         log.x.push(x);
@@ -122,7 +128,7 @@ pub fn simulate<C: Controller + ?Sized>(
         if let Some(w) = log.wind_est.as_mut() {
             w.push(ctrl.wind_estimate().unwrap_or_else(Vector3::zeros));
         }
-        log.saturated.push(clamped);
+        log.saturated.push(clamped || at_limit);
         log.compute_time.push(elapsed);
 
         for i in 0..substeps {

@@ -1,0 +1,62 @@
+//! Build any controller by name, with scenario-consistent defaults.
+//!
+//! One place where the names `"lqr"`, `"ndi"`, `"andi"`, `"mpc"` map to types, used by
+//! the figure-8 example and the Python bindings.
+
+use crate::controller::Controller;
+use crate::error::CtrlError;
+use crate::lqr::{Lqr, LqrSettings};
+use crate::scenario::Scenario;
+use quad_dyn::Quadrotor;
+
+/// Names accepted by [`build`].
+pub const CONTROLLERS: [&str; 4] = ["lqr", "ndi", "andi", "mpc"];
+
+/// Options that are not part of the scenario.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// Control period (s); the scenario's control period by default.
+    pub dt: f64,
+    /// MPC horizon (steps). Default 50.
+    pub horizon: usize,
+    /// MPC vertical-speed constraint on (report Table 4.2) or off (Table 4.1). Default on.
+    pub state_constraints: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            dt: 0.02,
+            horizon: 50,
+            state_constraints: true,
+        }
+    }
+}
+
+/// Build the controller `name` for `scenario` (its reference, limits and rate).
+pub fn build(
+    name: &str,
+    model: Quadrotor,
+    scenario: &Scenario,
+    opts: &Options,
+) -> Result<Box<dyn Controller>, CtrlError> {
+    match name {
+        "lqr" => Ok(Box::new(Lqr::new(
+            model,
+            scenario.reference,
+            LqrSettings {
+                dt: opts.dt,
+                limits: scenario.limits,
+                ..LqrSettings::default()
+            },
+        )?)),
+        "ndi" | "andi" | "mpc" => Err(CtrlError::InvalidSetting {
+            name: "controller",
+            reason: "not available in this build yet",
+        }),
+        _ => Err(CtrlError::InvalidSetting {
+            name: "controller",
+            reason: "must be one of lqr, ndi, andi, mpc",
+        }),
+    }
+}

@@ -1,0 +1,188 @@
+//! LQR: gain against an independent DARE solve, closed loop on S1, bad input, allocations.
+#![allow(unsafe_code)]
+
+use nalgebra::{DMatrix, SMatrix};
+use quad_ctrl::lqr::{Lqr, LqrSettings, REPORT_Q, REPORT_R};
+use quad_ctrl::scenario::Scenario;
+use quad_ctrl::sim::simulate;
+use quad_ctrl::{Controller, Observation};
+use quad_dyn::{discrete_hover_model, AnyReference, Params, Quadrotor, State};
+use std::alloc::{GlobalAlloc, Layout, System};
+
+/// Counts allocations of the current thread only (tests run in parallel threads).
+struct Counting;
+thread_local! {
+    static ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+fn allocs() -> usize {
+    ALLOCS.with(|c| c.get())
+}
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn model() -> Quadrotor {
+    Quadrotor::new(Params::default()).unwrap()
+}
+
+/// Independent DARE: value iteration of the finite-horizon Riccati recursion with
+/// dense dynamic matrices and explicit inverses, run to a fixed point.
+fn dare_value_iteration(
+    ad: &DMatrix<f64>,
+    bd: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> DMatrix<f64> {
+    let mut p = q.clone();
+    for _ in 0..200_000 {
+        let s = r + bd.transpose() * &p * bd;
+        let k = s.try_inverse().unwrap() * bd.transpose() * &p * ad;
+        let next = ad.transpose() * &p * ad - ad.transpose() * &p * bd * &k + q;
+        let delta = (&next - &p).norm();
+        p = next;
+        if delta < 1e-12 * p.norm() {
+            break;
+        }
+    }
+    p
+}
+
+#[test]
+fn gain_matches_independent_dare() {
+    let m = model();
+    let lqr = Lqr::new(m, AnyReference::default(), LqrSettings::default()).unwrap();
+    let (ad, bd) = discrete_hover_model(&m, 0.0, 0.02).unwrap();
+    let ad = DMatrix::from_column_slice(12, 12, ad.as_slice());
+    let bd = DMatrix::from_column_slice(12, 4, bd.as_slice());
+    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&REPORT_Q));
+    let r = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&REPORT_R));
+    let p = dare_value_iteration(&ad, &bd, &q, &r);
+    let k = (&r + bd.transpose() * &p * &bd).try_inverse().unwrap() * bd.transpose() * &p * &ad;
+    let k_lqr = DMatrix::from_column_slice(4, 12, lqr.gain().as_slice());
+    let rel = (&k - &k_lqr).norm() / k.norm();
+    assert!(rel < 1e-7, "relative gain difference {rel}");
+    // closed loop is Schur stable: spectral radius < 1 (power iteration on the dense matrix)
+    let acl = &ad - &bd * &k;
+    let mut v = nalgebra::DVector::from_element(12, 1.0);
+    let mut rho = 0.0;
+    for _ in 0..2000 {
+        let w = &acl * &v;
+        rho = w.norm() / v.norm();
+        v = w / rho;
+    }
+    assert!(rho < 1.0, "closed-loop spectral radius {rho}");
+    let _ = SMatrix::<f64, 4, 12>::zeros();
+}
+
+#[test]
+fn s1_beats_report_lqr() {
+    let m = model();
+    let mut lqr = Lqr::new(m, AnyReference::default(), LqrSettings::default()).unwrap();
+    let res = simulate(&mut lqr, &Scenario::s1()).unwrap();
+    assert!(!res.diverged);
+    let mse = res.metrics.mse;
+    // Report Table 4.1 (LQR with saturation): x 6.60, y 4.59, z 7.41 m^2
+    assert!(
+        mse[0] < 6.60 && mse[1] < 4.59 && mse[2] < 7.41,
+        "mse {mse:?}"
+    );
+    assert_eq!(res.controller_errors, 0);
+}
+
+#[test]
+fn hover_regulation_from_offset() {
+    let m = model();
+    let reference = AnyReference::Hover(
+        quad_dyn::Hover::new(nalgebra::Vector3::new(0.3, -0.2, 0.5), 0.0).unwrap(),
+    );
+    let mut lqr = Lqr::new(m, reference, LqrSettings::default()).unwrap();
+    let mut sc = Scenario::s1();
+    sc.reference = reference;
+    sc.wind = quad_ctrl::scenario::WindSpec::None;
+    sc.duration = 15.0;
+    let res = simulate(&mut lqr, &sc).unwrap();
+    let x = res.log.x.last().unwrap();
+    assert!((x.fixed_rows::<3>(0) - nalgebra::Vector3::new(0.3, -0.2, 0.5)).norm() < 1e-3);
+}
+
+#[test]
+fn bad_settings_and_nan_state() {
+    let m = model();
+    let mut s = LqrSettings::default();
+    s.r[0] = 0.0;
+    assert!(Lqr::new(m, AnyReference::default(), s).is_err());
+    let mut s = LqrSettings::default();
+    s.dt = -1.0;
+    assert!(Lqr::new(m, AnyReference::default(), s).is_err());
+    let mut s = LqrSettings::default();
+    s.q[3] = f64::NAN;
+    assert!(Lqr::new(m, AnyReference::default(), s).is_err());
+    let mut lqr = Lqr::new(m, AnyReference::default(), LqrSettings::default()).unwrap();
+    let mut x = State::zeros();
+    x[4] = f64::NAN;
+    assert!(lqr
+        .step(0.0, &Observation::perfect(x, m.hover_input()))
+        .is_err());
+    // a huge error saturates to finite limits
+    let mut x = State::zeros();
+    x[0] = 1e6;
+    let u = lqr
+        .step(0.0, &Observation::perfect(x, m.hover_input()))
+        .unwrap();
+    assert!(u.iter().all(|v| v.is_finite()));
+    let hover = m.params().hover_thrust();
+    assert!(u
+        .iter()
+        .all(|v| *v >= 0.0625 * hover - 1e-12 && *v <= 3.0625 * hover + 1e-12));
+}
+
+#[test]
+fn step_is_allocation_free() {
+    let m = model();
+    let mut lqr = Lqr::new(m, AnyReference::default(), LqrSettings::default()).unwrap();
+    let mut x = State::zeros();
+    x[0] = 0.3;
+    let obs = Observation::perfect(x, m.hover_input());
+    let _ = lqr.step(0.0, &obs);
+    let before = allocs();
+    let mut acc = 0.0;
+    for k in 0..1000 {
+        acc += lqr.step(k as f64 * 0.02, &obs).unwrap()[0];
+    }
+    let after = allocs();
+    assert!(acc.is_finite());
+    assert_eq!(after - before, 0, "LQR step allocated");
+}
+
+#[test]
+fn ultimate_bound_matches_linear_theory_for_lqr() {
+    use quad_ctrl::bound::{ultimate_bound, BoundSettings};
+    let sigmas = [0.01, 0.05];
+    let settings = BoundSettings {
+        duration: 40.0,
+        ..BoundSettings::default()
+    };
+    let r = ultimate_bound("lqr", &sigmas, &settings).unwrap();
+    for i in 0..sigmas.len() {
+        let ratio = r.mean_v[i] / r.predicted[i];
+        eprintln!(
+            "sigma {} mean {} predicted {} ratio {ratio} bound {}",
+            sigmas[i], r.mean_v[i], r.predicted[i], r.bound[i]
+        );
+        assert!((0.7..1.3).contains(&ratio), "mean V / trace(PS) = {ratio}");
+        assert!(r.bound[i] >= r.mean_v[i]);
+    }
+    // V scales with sigma^2: (0.05 / 0.01)^2 = 25
+    let scale = r.mean_v[1] / r.mean_v[0];
+    assert!((15.0..40.0).contains(&scale), "scale {scale}");
+    assert!(ultimate_bound("lqr", &[], &settings).is_err());
+    assert!(ultimate_bound("nope", &[0.1], &settings).is_err());
+}
