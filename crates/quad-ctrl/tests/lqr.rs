@@ -119,8 +119,10 @@ fn bad_settings_and_nan_state() {
     let mut s = LqrSettings::default();
     s.r[0] = 0.0;
     assert!(Lqr::new(m, AnyReference::default(), s).is_err());
-    let mut s = LqrSettings::default();
-    s.dt = -1.0;
+    let s = LqrSettings {
+        dt: -1.0,
+        ..LqrSettings::default()
+    };
     assert!(Lqr::new(m, AnyReference::default(), s).is_err());
     let mut s = LqrSettings::default();
     s.q[3] = f64::NAN;
@@ -171,6 +173,7 @@ fn ultimate_bound_matches_linear_theory_for_lqr() {
         ..BoundSettings::default()
     };
     let r = ultimate_bound("lqr", &sigmas, &settings).unwrap();
+    #[allow(clippy::needless_range_loop)]
     for i in 0..sigmas.len() {
         let ratio = r.mean_v[i] / r.predicted[i];
         eprintln!(
