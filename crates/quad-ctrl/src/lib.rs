@@ -14,6 +14,7 @@ pub mod controller;
 pub mod error;
 pub mod estimation;
 pub mod factory;
+pub mod fastpath;
 pub mod linalg;
 pub mod lqr;
 pub mod metrics;

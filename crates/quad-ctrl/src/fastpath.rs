@@ -1,0 +1,821 @@
+//! The MPC's certified fast path: cached Riccati solve, active-set prediction and a KKT
+//! certificate, ahead of the interior-point solver (issue "MPC warm start").
+//!
+//! # The problem (the same QP as [`crate::mpc`])
+//! In deviation inputs `du = u - u_hover` and the hover model `(A, B)` at the control period:
+//! ```text
+//! min  sum_{k=0}^{N-1} 1/2 du_k' R du_k + sum_{k=1}^{N-1} 1/2 |x_k - r_k|^2_Q
+//!      + 1/2 |x_N - r_N|^2_P + rho sum_{k=1}^{N} max(0, |vz_k| - vz_max)
+//! s.t. x_{k+1} = A x_k + B du_k,   du_lo <= du_k <= du_hi
+//! ```
+//! with `P` the DARE solution (the vz term is the exact-penalty form of the soft bound
+//! `|vz_k| <= vz_max + sigma_k`, `sigma_k >= 0`; with a hard bound it is a constraint).
+//!
+//! # Why a Riccati factorization is cached, not recomputed
+//! The terminal weight is the DARE solution, so the backward Riccati recursion is
+//! stationary: `P_k = P`, `K_k = K` (the LQR gain) at every stage. Each solve is then only
+//! the affine part, O(N nx (nx + nu)):
+//! ```text
+//! backward: p_N = q_N;  h_k = B' p_{k+1} + s_k;  d_k = -G^{-1} h_k;  p_k = q_k + A' p_{k+1} - K' h_k
+//! forward:  du_k = -K x_k + d_k;  x_{k+1} = A x_k + B du_k         (G = R + B' P B)
+//! ```
+//! for linear cost terms `q_k` (states) and `s_k` (inputs).
+//!
+//! # Certificate
+//! 1. Unconstrained plan feasible for every constraint: it is the optimum (convex QP, KKT
+//!    with zero multipliers; the penalty is zero there, so it also optimizes the soft QP).
+//! 2. Otherwise guess an active set (the previous one shifted by one stage, else the
+//!    constraints the unconstrained plan violates), solve the equality-constrained QP by a
+//!    Schur complement on the active rows over the cached operator (each column of
+//!    `C H^{-1} C'` is one sensitivity pass), and check KKT: primal feasibility of every
+//!    inactive constraint, multipliers `>= 0` (and `<= rho` for a soft bound; a soft bound
+//!    whose multiplier would exceed `rho` is *relaxed*: it leaves the active set and adds the
+//!    linear penalty `+-rho` on `vz_k`, valid while `vz_k` stays beyond the bound).
+//!    A bounded number of corrections is allowed; then the path declines.
+//! 3. When it declines, the caller solves with Clarabel and hands its active set back
+//!    through [`FastMpc::set_active_set`] for the next step.
+//!
+//! Everything is preallocated in [`FastMpc::new`]; [`FastMpc::solve`] does not allocate.
+
+use crate::error::CtrlError;
+use nalgebra::SMatrix;
+use quad_dyn::{Input, MatA, MatB, State, NU, NX};
+
+/// Index of `vz` in the state.
+const VZ: usize = 5;
+
+/// One inequality of the QP held as an equality in the active set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Constraint {
+    /// Rotor bound on input `i` at stage `k` (`0..N`), at its upper (`true`) or lower bound.
+    Rotor {
+        /// Stage.
+        k: usize,
+        /// Rotor index `0..4`.
+        i: usize,
+        /// Upper (`true`) or lower bound.
+        upper: bool,
+    },
+    /// Vertical-speed bound at predicted step `k` (`1..=N`), `+vz_max` (`true`) or `-vz_max`.
+    Vz {
+        /// Predicted step.
+        k: usize,
+        /// Upper (`true`) or lower bound.
+        upper: bool,
+    },
+}
+
+/// The vertical-speed constraint of the QP.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum VzBound {
+    /// No state constraint (the report's Table 4.1 configuration).
+    None,
+    /// `|vz_k| <= vz_max`, hard.
+    Hard {
+        /// Bound (m/s).
+        vz_max: f64,
+    },
+    /// `|vz_k| <= vz_max + sigma_k`, exact penalty `rho sigma_k`.
+    Soft {
+        /// Bound (m/s).
+        vz_max: f64,
+        /// Penalty per m/s of violation, per step (cost units).
+        rho: f64,
+    },
+}
+
+/// Settings of the fast path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FastSettings {
+    /// Largest active set handled (rows of the Schur complement). Default 48.
+    pub max_active: usize,
+    /// Active-set corrections allowed after the first guess. Default 8.
+    pub max_corrections: usize,
+    /// Primal feasibility tolerance on inactive constraints (N for rotors, m/s for vz).
+    /// Default 1e-9.
+    pub tol_primal: f64,
+    /// Dual feasibility tolerance on multipliers, relative to `max(1, |lambda|_inf)`.
+    /// Default 1e-9.
+    pub tol_dual: f64,
+}
+
+impl Default for FastSettings {
+    fn default() -> Self {
+        Self {
+            max_active: 48,
+            max_corrections: 8,
+            tol_primal: 1e-9,
+            tol_dual: 1e-9,
+        }
+    }
+}
+
+/// Which path answered, or why the fast path declined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FastOutcome {
+    /// The unconstrained plan is feasible: certified optimal with zero multipliers.
+    Unconstrained,
+    /// An active set passed the KKT check after `corrections` corrections.
+    ActiveSet {
+        /// Corrections made after the first guess.
+        corrections: usize,
+        /// Size of the final active set.
+        active: usize,
+    },
+    /// The fast path gave up; the caller must solve with the QP solver.
+    Declined(DeclineReason),
+}
+
+/// Why the fast path declined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DeclineReason {
+    /// More active constraints than [`FastSettings::max_active`].
+    TooManyActive,
+    /// KKT not satisfied within [`FastSettings::max_corrections`] corrections.
+    NoCertificate,
+    /// The Schur complement was not positive definite (dependent active rows).
+    Degenerate,
+    /// Non-finite data.
+    NonFinite,
+}
+
+/// Cached Riccati factorization and workspaces for the MPC fast path.
+#[derive(Debug, Clone)]
+pub struct FastMpc {
+    horizon: usize,
+    a: MatA,
+    b: MatB,
+    at: MatA,
+    bt: SMatrix<f64, NU, NX>,
+    k: SMatrix<f64, NU, NX>,
+    kt: SMatrix<f64, NX, NU>,
+    ginv: SMatrix<f64, NU, NU>,
+    q_diag: State,
+    p_term: MatA,
+    du_lo: f64,
+    du_hi: f64,
+    vz: VzBound,
+    settings: FastSettings,
+    // per-solve data
+    refs: Vec<State>,   // r_1..r_N at index 0..N-1
+    q_base: Vec<State>, // linear state terms, index k = 0..=N (0 unused)
+    q_lin: Vec<State>,  // q_base plus relaxed penalties plus multiplier terms
+    s_lin: Vec<Input>,  // linear input terms, k = 0..N-1
+    p_vec: Vec<State>,  // affine value-function terms p_k
+    d_ff: Vec<Input>,   // feed-forward d_k
+    xs: Vec<State>,     // x_0..x_N
+    us: Vec<Input>,     // du_0..du_{N-1}
+    sens_x: Vec<State>, // sensitivity pass states
+    sens_u: Vec<Input>, // sensitivity pass inputs
+    relaxed: Vec<i8>,   // per predicted step k (index k), +1 upper relaxed, -1 lower, 0 none
+    active: Vec<Constraint>,
+    next_active: Vec<Constraint>,
+    lambda: Vec<f64>,
+    schur: Vec<f64>,
+    schur_work: Vec<f64>,
+    rhs: Vec<f64>,
+    overflow: bool,
+    dependent: Vec<i8>,
+    relaxed_in_scan: bool,
+    // last result
+    last_lambda_min: f64,
+}
+
+impl FastMpc {
+    /// Build the fast path for the QP above. `q_diag`, `r_diag`: diagonal weights;
+    /// `p_term`: the DARE solution for `(A, B, Q, R)` (its gain is recomputed here);
+    /// `du_lo < 0 < du_hi`: rotor bounds relative to hover (N).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        a: &MatA,
+        b: &MatB,
+        q_diag: &State,
+        r_diag: &Input,
+        p_term: &MatA,
+        horizon: usize,
+        du_lo: f64,
+        du_hi: f64,
+        vz: VzBound,
+        settings: FastSettings,
+    ) -> Result<Self, CtrlError> {
+        if horizon == 0 {
+            return Err(CtrlError::InvalidSetting {
+                name: "horizon",
+                reason: "must be >= 1",
+            });
+        }
+        if !(du_lo < du_hi && du_lo.is_finite() && du_hi.is_finite()) {
+            return Err(CtrlError::InvalidSetting {
+                name: "du bounds",
+                reason: "need finite du_lo < du_hi",
+            });
+        }
+        if settings.max_active == 0 || settings.max_active > 4096 {
+            return Err(CtrlError::InvalidSetting {
+                name: "max_active",
+                reason: "must be in 1..=4096",
+            });
+        }
+        let g = SMatrix::<f64, NU, NU>::from_diagonal(r_diag) + b.transpose() * p_term * b;
+        let gchol = g.cholesky().ok_or(CtrlError::Numerical {
+            what: "fast path",
+            reason: "R + B' P B is not positive definite",
+        })?;
+        let ginv = gchol.inverse();
+        let k = ginv * b.transpose() * p_term * a;
+        let n = horizon;
+        let m = settings.max_active;
+        Ok(Self {
+            horizon: n,
+            a: *a,
+            b: *b,
+            at: a.transpose(),
+            bt: b.transpose(),
+            k,
+            kt: k.transpose(),
+            ginv,
+            q_diag: *q_diag,
+            p_term: *p_term,
+            du_lo,
+            du_hi,
+            vz,
+            settings,
+            refs: vec![State::zeros(); n],
+            q_base: vec![State::zeros(); n + 1],
+            q_lin: vec![State::zeros(); n + 1],
+            s_lin: vec![Input::zeros(); n],
+            p_vec: vec![State::zeros(); n + 1],
+            d_ff: vec![Input::zeros(); n],
+            xs: vec![State::zeros(); n + 1],
+            us: vec![Input::zeros(); n],
+            sens_x: vec![State::zeros(); n + 1],
+            sens_u: vec![Input::zeros(); n],
+            relaxed: vec![0; n + 1],
+            active: Vec::with_capacity(m),
+            next_active: Vec::with_capacity(m),
+            lambda: vec![0.0; m],
+            schur: vec![0.0; m * m],
+            schur_work: vec![0.0; m * m],
+            rhs: vec![0.0; m],
+            overflow: false,
+            dependent: vec![0; n + 1],
+            relaxed_in_scan: false,
+            last_lambda_min: 0.0,
+        })
+    }
+
+    /// Horizon `N`.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// The LQR gain `K` of the cached factorization.
+    pub fn gain(&self) -> &SMatrix<f64, NU, NX> {
+        &self.k
+    }
+
+    /// Reference states `r_1..r_N` (index `k - 1`) to fill before [`FastMpc::solve`].
+    pub fn refs_mut(&mut self) -> &mut [State] {
+        &mut self.refs
+    }
+
+    /// Planned deviation inputs `du_0..du_{N-1}` (N) of the last solve.
+    pub fn inputs(&self) -> &[Input] {
+        &self.us
+    }
+
+    /// Planned states `x_0..x_N` of the last solve.
+    pub fn states(&self) -> &[State] {
+        &self.xs
+    }
+
+    /// The active set of the last certified solve (or the one set for the next step).
+    pub fn active_set(&self) -> &[Constraint] {
+        &self.active
+    }
+
+    /// Multipliers of [`FastMpc::active_set`] after a certified active-set solve.
+    pub fn multipliers(&self) -> &[f64] {
+        &self.lambda[..self.active.len()]
+    }
+
+    /// Relaxed soft bounds per predicted step (`+1` above, `-1` below, `0` not relaxed).
+    pub fn relaxed(&self) -> &[i8] {
+        &self.relaxed
+    }
+
+    /// Smallest multiplier of the last certified active-set solve (0 when none).
+    pub fn last_lambda_min(&self) -> f64 {
+        self.last_lambda_min
+    }
+
+    /// Replace the warm-start guess (for example with the QP solver's active set after the
+    /// fast path declined). Soft vz bounds with positive slack go in `relaxed_steps`.
+    /// Entries beyond capacity or out of range are ignored.
+    pub fn set_active_set(
+        &mut self,
+        active: impl IntoIterator<Item = Constraint>,
+        relaxed_steps: impl IntoIterator<Item = (usize, bool)>,
+    ) {
+        self.active.clear();
+        for c in active {
+            if self.active.len() < self.settings.max_active && self.valid(&c) {
+                self.active.push(c);
+            }
+        }
+        self.relaxed.iter_mut().for_each(|r| *r = 0);
+        for (k, upper) in relaxed_steps {
+            if (1..=self.horizon).contains(&k) {
+                self.relaxed[k] = if upper { 1 } else { -1 };
+            }
+        }
+    }
+
+    fn valid(&self, c: &Constraint) -> bool {
+        match *c {
+            Constraint::Rotor { k, i, .. } => k < self.horizon && i < NU,
+            Constraint::Vz { k, .. } => {
+                (1..=self.horizon).contains(&k) && !matches!(self.vz, VzBound::None)
+            }
+        }
+    }
+
+    /// Shift the stored active set and relaxed flags one stage earlier (called at the start
+    /// of each solve: the previous step's plan, shifted, is the guess).
+    fn shift_guess(&mut self) {
+        self.next_active.clear();
+        for c in self.active.iter() {
+            match *c {
+                Constraint::Rotor { k, i, upper } if k >= 1 => self
+                    .next_active
+                    .push(Constraint::Rotor { k: k - 1, i, upper }),
+                Constraint::Vz { k, upper } if k >= 2 => {
+                    self.next_active.push(Constraint::Vz { k: k - 1, upper })
+                }
+                _ => {}
+            }
+        }
+        core::mem::swap(&mut self.active, &mut self.next_active);
+        for k in 1..self.horizon {
+            self.relaxed[k] = self.relaxed[k + 1];
+        }
+        self.relaxed[self.horizon] = 0;
+        self.relaxed[0] = 0;
+    }
+
+    /// Affine Riccati pass with the linear terms in `q_lin`, `s_lin` from `x0` into
+    /// `xs`, `us` (or into the sensitivity buffers when `sens`).
+    fn pass(&mut self, x0: &State, sens: bool, first_nonzero: usize) {
+        let n = self.horizon;
+        let top = if sens && first_nonzero < n {
+            // all terms sit at stage `first_nonzero`: p_k = 0 and d_k = 0 above it
+            for k in (first_nonzero + 1)..=n {
+                self.p_vec[k] = State::zeros();
+            }
+            for k in (first_nonzero + 1)..n {
+                self.d_ff[k] = Input::zeros();
+            }
+            first_nonzero
+        } else {
+            self.p_vec[n] = self.q_lin[n];
+            n - 1
+        };
+        // backward (affine part of the Riccati recursion; P and K are stationary)
+        for k in (0..=top).rev() {
+            let h = self.bt * self.p_vec[k + 1] + self.s_lin[k];
+            self.d_ff[k] = -(self.ginv * h);
+            self.p_vec[k] = self.q_lin[k] + self.at * self.p_vec[k + 1] - self.kt * h;
+        }
+        // forward rollout
+        let (xs, us) = if sens {
+            (&mut self.sens_x, &mut self.sens_u)
+        } else {
+            (&mut self.xs, &mut self.us)
+        };
+        xs[0] = *x0;
+        for k in 0..n {
+            let u = self.d_ff[k] - self.k * xs[k];
+            us[k] = u;
+            xs[k + 1] = self.a * xs[k] + self.b * u;
+        }
+    }
+
+    /// Linear state terms from the references: `q_k = -Q r_k` (k < N), `q_N = -P r_N`.
+    fn build_base_terms(&mut self) {
+        let n = self.horizon;
+        self.q_base[0] = State::zeros();
+        for k in 1..n {
+            self.q_base[k] = -self.q_diag.component_mul(&self.refs[k - 1]);
+        }
+        self.q_base[n] = -(self.p_term * self.refs[n - 1]);
+    }
+
+    fn vz_params(&self) -> Option<(f64, Option<f64>)> {
+        match self.vz {
+            VzBound::None => None,
+            VzBound::Hard { vz_max } => Some((vz_max, None)),
+            VzBound::Soft { vz_max, rho } => Some((vz_max, Some(rho))),
+        }
+    }
+
+    /// `q_lin = q_base + relaxed penalties`, `s_lin = 0`.
+    fn reset_terms(&mut self) {
+        let rho = match self.vz {
+            VzBound::Soft { rho, .. } => rho,
+            _ => 0.0,
+        };
+        for k in 0..=self.horizon {
+            self.q_lin[k] = self.q_base[k];
+            if self.relaxed[k] != 0 {
+                self.q_lin[k][VZ] += rho * f64::from(self.relaxed[k]);
+            }
+        }
+        self.s_lin.iter_mut().for_each(|s| *s = Input::zeros());
+    }
+
+    /// Value of the constrained quantity of `c` in a trajectory, in "<=" orientation:
+    /// returns `(value, bound)` such that the constraint reads `value <= bound`.
+    #[inline]
+    fn row_value(&self, c: &Constraint, sens: bool) -> (f64, f64) {
+        let (xs, us) = if sens {
+            (&self.sens_x, &self.sens_u)
+        } else {
+            (&self.xs, &self.us)
+        };
+        match *c {
+            Constraint::Rotor { k, i, upper } => {
+                if upper {
+                    (us[k][i], self.du_hi)
+                } else {
+                    (-us[k][i], -self.du_lo)
+                }
+            }
+            Constraint::Vz { k, upper } => {
+                let vz_max = self.vz_params().map(|v| v.0).unwrap_or(f64::INFINITY);
+                if upper {
+                    (xs[k][VZ], vz_max)
+                } else {
+                    (-xs[k][VZ], vz_max)
+                }
+            }
+        }
+    }
+
+    /// Put a unit linear cost in "<=" orientation on the variable of `c`, scaled by `w`,
+    /// into `q_lin` / `s_lin`; returns the stage where it sits.
+    #[inline]
+    fn add_row_term(&mut self, c: &Constraint, w: f64) -> usize {
+        match *c {
+            Constraint::Rotor { k, i, upper } => {
+                self.s_lin[k][i] += if upper { w } else { -w };
+                k
+            }
+            Constraint::Vz { k, upper } => {
+                self.q_lin[k][VZ] += if upper { w } else { -w };
+                k
+            }
+        }
+    }
+
+    /// Solve the equality-constrained QP on the current active set. On success `xs`, `us`
+    /// hold the solution and `lambda` the multipliers.
+    fn solve_eqp(&mut self, x0: &State) -> Result<(), DeclineReason> {
+        // rotor rows first: they are mutually independent, so a dependent row found by the
+        // factorization below is always a vz row
+        let mut w = 0;
+        for r in 0..self.active.len() {
+            if matches!(self.active[r], Constraint::Rotor { .. }) {
+                self.active.swap(w, r);
+                w += 1;
+            }
+        }
+        let m = self.active.len();
+        // base solution with relaxed penalties (x0, references)
+        self.reset_terms();
+        self.pass(x0, false, self.horizon);
+        if m == 0 {
+            return Ok(());
+        }
+        // Schur complement S = C H^-1 C' and rhs = C z0 - d
+        for j in 0..m {
+            let (v, d) = self.row_value(&self.active[j], false);
+            self.rhs[j] = v - d;
+        }
+        for j in 0..m {
+            // sensitivity of a unit linear term on row j, from x0 = 0 and no references
+            for k in 0..=self.horizon {
+                self.q_lin[k] = State::zeros();
+            }
+            self.s_lin.iter_mut().for_each(|s| *s = Input::zeros());
+            let cj = self.active[j];
+            let stage = self.add_row_term(&cj, 1.0);
+            self.pass(&State::zeros(), true, stage);
+            for i in 0..m {
+                // dz = -H^-1 c_j, so (C H^-1 C')_{ij} = -c_i' dz
+                let (v, _) = self.row_value(&self.active[i], true);
+                self.schur[i * m + j] = -v;
+            }
+        }
+        // Symmetrize, then factor. A row that depends linearly on earlier ones (a vz bound
+        // fixed by rotor bounds that are already active) has a zero pivot: drop it from the
+        // active set (it holds with the others, or the KKT check adds it back) and refactor.
+        for i in 0..m {
+            for j in 0..i {
+                let s = 0.5 * (self.schur[i * m + j] + self.schur[j * m + i]);
+                self.schur[i * m + j] = s;
+                self.schur[j * m + i] = s;
+            }
+        }
+        let mut m = m;
+        loop {
+            self.schur_work[..m * m].copy_from_slice(&self.schur[..m * m]);
+            self.lambda[..m].copy_from_slice(&self.rhs[..m]);
+            match cholesky_solve_in_place(&mut self.schur_work[..m * m], &mut self.lambda[..m], m) {
+                Ok(()) => break,
+                Err(j) => {
+                    if m == 1 {
+                        return Err(DeclineReason::Degenerate);
+                    }
+                    // remove row and column j of S, entry j of rhs and of the active set
+                    let mut w = 0;
+                    for r in 0..m {
+                        for c in 0..m {
+                            if r != j && c != j {
+                                self.schur[w] = self.schur[r * m + c];
+                                w += 1;
+                            }
+                        }
+                    }
+                    for r in j..(m - 1) {
+                        self.rhs[r] = self.rhs[r + 1];
+                    }
+                    // a vz bound fixed by active rotor bounds: drop it and remember it; if
+                    // the plan then violates it, the soft bound is relaxed (its penalty is
+                    // active) rather than added back (see `collect_violations`)
+                    if let Constraint::Vz { k, upper } = self.active.remove(j) {
+                        self.dependent[k] = if upper { 1 } else { -1 };
+                    }
+                    m -= 1;
+                }
+            }
+        }
+        // final pass with g + C' lambda
+        self.reset_terms();
+        for j in 0..m {
+            let c = self.active[j];
+            let l = self.lambda[j];
+            self.add_row_term(&c, l);
+        }
+        self.pass(x0, false, self.horizon);
+        if self.xs.iter().any(|x| !x.iter().all(|v| v.is_finite())) {
+            return Err(DeclineReason::NonFinite);
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn push_candidate(&mut self, c: Constraint) {
+        if self.next_active.len() < self.next_active.capacity() {
+            self.next_active.push(c);
+        } else {
+            self.overflow = true;
+        }
+    }
+
+    /// Most violated inactive constraints of the current plan, appended to `next_active`
+    /// (all violated ones, in stage order). Returns the largest violation.
+    fn collect_violations(&mut self) -> f64 {
+        self.next_active.clear();
+        self.overflow = false;
+        self.relaxed_in_scan = false;
+        let tol = self.settings.tol_primal;
+        let mut worst: f64 = 0.0;
+        let n = self.horizon;
+        for k in 0..n {
+            for i in 0..NU {
+                let u = self.us[k][i];
+                let up = Constraint::Rotor { k, i, upper: true };
+                let lo = Constraint::Rotor { k, i, upper: false };
+                if u > self.du_hi + tol && !self.active.contains(&up) {
+                    worst = worst.max(u - self.du_hi);
+                    self.push_candidate(up);
+                } else if u < self.du_lo - tol && !self.active.contains(&lo) {
+                    worst = worst.max(self.du_lo - u);
+                    self.push_candidate(lo);
+                }
+            }
+        }
+        if let Some((vz_max, _)) = self.vz_params() {
+            for k in 1..=n {
+                let vz = self.xs[k][VZ];
+                let up = Constraint::Vz { k, upper: true };
+                let lo = Constraint::Vz { k, upper: false };
+                if self.relaxed[k] == 0 {
+                    let (violated, c, sign) = if vz > vz_max + tol && !self.active.contains(&up) {
+                        (vz - vz_max, up, 1)
+                    } else if vz < -vz_max - tol && !self.active.contains(&lo) {
+                        (-vz_max - vz, lo, -1)
+                    } else {
+                        (0.0, up, 0)
+                    };
+                    if sign != 0 {
+                        worst = worst.max(violated);
+                        if self.dependent[k] == sign {
+                            // vz_k is fixed by active rotor bounds and violates its bound. If
+                            // rotors of the last stage before it push the same way, they are
+                            // the wrong guess: free them and make the vz bound active.
+                            // Otherwise no input can meet the bound: with the soft bound its
+                            // penalty is active (relax it); a hard bound stays violated and
+                            // the path declines.
+                            let pushes = sign > 0;
+                            let before = self.active.len();
+                            self.active.retain(|a| {
+                                !matches!(*a, Constraint::Rotor { k: ka, upper, .. }
+                                    if ka + 1 == k && upper == pushes)
+                            });
+                            if self.active.len() < before {
+                                self.relaxed_in_scan = true;
+                                self.dependent[k] = 0;
+                                self.push_candidate(c);
+                            } else if matches!(self.vz, VzBound::Soft { .. }) {
+                                self.relaxed[k] = sign;
+                                self.relaxed_in_scan = true;
+                            } else {
+                                self.push_candidate(c);
+                            }
+                        } else {
+                            self.push_candidate(c);
+                        }
+                    }
+                }
+            }
+        }
+        worst
+    }
+
+    /// Solve the QP for the current state `x0` and the references in [`FastMpc::refs_mut`].
+    pub fn solve(&mut self, x0: &State) -> FastOutcome {
+        if !x0.iter().all(|v| v.is_finite())
+            || !self.refs.iter().all(|r| r.iter().all(|v| v.is_finite()))
+        {
+            return FastOutcome::Declined(DeclineReason::NonFinite);
+        }
+        self.build_base_terms();
+        self.shift_guess();
+        self.dependent.iter_mut().for_each(|d| *d = 0);
+        // 1. the unconstrained plan (no relaxation), checked against every constraint
+        for k in 0..=self.horizon {
+            self.q_lin[k] = self.q_base[k];
+        }
+        self.s_lin.iter_mut().for_each(|s| *s = Input::zeros());
+        self.pass(x0, false, self.horizon);
+        if self.max_violation() <= self.settings.tol_primal {
+            self.active.clear();
+            self.relaxed.iter_mut().for_each(|r| *r = 0);
+            self.last_lambda_min = 0.0;
+            return FastOutcome::Unconstrained;
+        }
+        // 2. first guess: the shifted previous set, else the violated constraints
+        if self.active.is_empty() && self.relaxed.iter().all(|r| *r == 0) {
+            let _ = self.collect_violations();
+            if self.overflow || self.next_active.len() > self.settings.max_active {
+                return FastOutcome::Declined(DeclineReason::TooManyActive);
+            }
+            core::mem::swap(&mut self.active, &mut self.next_active);
+        }
+        let rho = match self.vz {
+            VzBound::Soft { rho, .. } => Some(rho),
+            _ => None,
+        };
+        // Primal-dual active-set iterations (Hintermueller, Ito & Kunisch 2002): every
+        // correction updates the whole set at once, then the KKT check is repeated.
+        for corr in 0..=self.settings.max_corrections {
+            if let Err(reason) = self.solve_eqp(x0) {
+                return FastOutcome::Declined(reason);
+            }
+            let m = self.active.len();
+            let lmax = self.lambda[..m].iter().fold(1.0f64, |a, l| a.max(l.abs()));
+            let tol_d = self.settings.tol_dual * lmax;
+            let mut changed = false;
+            // (a) negative multipliers leave; (b) soft bounds above rho are relaxed
+            let mut j = 0;
+            let mut kept = 0;
+            while j < m {
+                let c = self.active[j];
+                let l = self.lambda[j];
+                let over_rho = match (c, rho) {
+                    (Constraint::Vz { .. }, Some(rho)) => l - rho > tol_d,
+                    _ => false,
+                };
+                if l < -tol_d {
+                    changed = true;
+                } else if over_rho {
+                    if let Constraint::Vz { k, upper } = c {
+                        self.relaxed[k] = if upper { 1 } else { -1 };
+                    }
+                    changed = true;
+                } else {
+                    self.active[kept] = c;
+                    self.lambda[kept] = l;
+                    kept += 1;
+                }
+                j += 1;
+            }
+            self.active.truncate(kept);
+            // (d) violated inactive constraints (judged on the current plan)
+            let violation = self.collect_violations();
+            changed |= self.relaxed_in_scan;
+            // (c) relaxed bounds that the plan no longer violates go back to the active set
+            if let Some((vz_max, _)) = self.vz_params() {
+                for k in 1..=self.horizon {
+                    let r = self.relaxed[k];
+                    if r != 0 && self.xs[k][VZ] * f64::from(r) < vz_max - self.settings.tol_primal {
+                        self.relaxed[k] = 0;
+                        self.push_candidate(Constraint::Vz { k, upper: r > 0 });
+                        changed = true;
+                    }
+                }
+            }
+            if !changed && violation <= self.settings.tol_primal {
+                self.last_lambda_min = self.lambda[..m].iter().copied().fold(0.0, f64::min);
+                return FastOutcome::ActiveSet {
+                    corrections: corr,
+                    active: m,
+                };
+            }
+            if corr == self.settings.max_corrections {
+                break;
+            }
+            if self.overflow || kept + self.next_active.len() > self.settings.max_active {
+                return FastOutcome::Declined(DeclineReason::TooManyActive);
+            }
+            for idx in 0..self.next_active.len() {
+                let c = self.next_active[idx];
+                self.active.push(c);
+            }
+        }
+        FastOutcome::Declined(DeclineReason::NoCertificate)
+    }
+
+    /// Largest violation of the hard constraints (rotor bounds, and vz bounds unless
+    /// relaxed) by the current plan (0 when feasible).
+    pub fn max_violation(&self) -> f64 {
+        let mut worst: f64 = 0.0;
+        for u in self.us.iter() {
+            for v in u.iter() {
+                worst = worst.max(v - self.du_hi).max(self.du_lo - v);
+            }
+        }
+        if let Some((vz_max, _)) = self.vz_params() {
+            for k in 1..=self.horizon {
+                if self.relaxed[k] == 0 {
+                    worst = worst.max(self.xs[k][VZ].abs() - vz_max);
+                }
+            }
+        }
+        worst
+    }
+}
+
+/// Solve `S x = b` in place for a symmetric positive-definite `m x m` row-major `S`
+/// (overwritten by its Cholesky factor) and `b` (overwritten by `x`). `Err(j)` if pivot `j`
+/// vanishes (row `j` depends on the rows before it).
+fn cholesky_solve_in_place(s: &mut [f64], b: &mut [f64], m: usize) -> Result<(), usize> {
+    for j in 0..m {
+        let orig = s[j * m + j];
+        let mut d = orig;
+        for k in 0..j {
+            d -= s[j * m + k] * s[j * m + k];
+        }
+        // relative pivot test: row j is (numerically) a combination of rows 0..j-1
+        if d.is_nan() || d <= 1e-10 * orig.abs() || !d.is_finite() {
+            return Err(j);
+        }
+        let d = d.sqrt();
+        s[j * m + j] = d;
+        for i in (j + 1)..m {
+            let mut v = s[i * m + j];
+            for k in 0..j {
+                v -= s[i * m + k] * s[j * m + k];
+            }
+            s[i * m + j] = v / d;
+        }
+    }
+    // forward L y = b
+    for i in 0..m {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= s[i * m + k] * b[k];
+        }
+        b[i] = v / s[i * m + i];
+    }
+    // backward L' x = y
+    for i in (0..m).rev() {
+        let mut v = b[i];
+        for k in (i + 1)..m {
+            v -= s[k * m + i] * b[k];
+        }
+        b[i] = v / s[i * m + i];
+    }
+    Ok(())
+}
