@@ -1,1 +1,522 @@
-//! (in progress)
+//! The quadrotor wind estimator: a 15-state UKF on the augmented model of the
+//! report's eq. 6.17, and an observability check of its measurement sets.
+//!
+//! # Augmented model
+//! `z = [x (12); F (3)]`: the 12 states of [`quad_dyn::State`] and the external
+//! inertial force `F = [F_x, F_y, F_z]` (N) acting on the centre of mass (the wind).
+//! * Process model: one control period of RK4 on [`Quadrotor::derivative`] with the
+//!   rotor thrusts `u` held (zero-order hold, as the plant sees them) and `F` as the
+//!   external force, in [`WindUkfSettings::substeps`] equal steps. `F` is a random
+//!   walk: `F_{k+1} = F_k + w_F`, `w_F ~ N(0, sigma_F^2 dt I)`.
+//! * Process noise: additive, diagonal, `Q = diag(sigma^2) dt` per block
+//!   ([`ProcessNoise`], sigmas in unit/sqrt(s)).
+//! * Measurement: `y = C z + v`, `C` picks the components of a [`MeasurementSet`];
+//!   `R` = diag of the sensor noise variances ([`SensorNoise`]).
+//!
+//! # Which measurement set, and an erratum to the report
+//! The report uses `y = [vx vy vz phidot thetadot psidot]` (eq. 6.16,
+//! [`MeasurementSet::Report`]). With it the augmented system is **not observable**
+//! ([`observability_rank`] = 9 of 15 at hover): nothing measures position (3
+//! directions) or yaw (1), and a constant tilt cannot be told from a constant
+//! horizontal wind, since both only produce the same horizontal acceleration:
+//! `(d theta, d F_x) = (1, -m g)` and `(d phi, d F_y) = (1, m g)` (at yaw 0) leave every
+//! measured signal unchanged. A filter on eq. 6.16 therefore estimates the wind only
+//! through its prior on the tilt. [`MeasurementSet::Full`] (position, velocity,
+//! angles and rates, as from GPS/mocap + AHRS) makes the augmented system fully
+//! observable (rank 15), and is the **default** ([`WindUkfSettings::default`]) and
+//! the set ANDI uses.
+//!
+//! # Use
+//! At every control instant `k`: `predict(u_{k-1})` with the thrusts applied over
+//! the last period, then `update(y_k)` with the new measurement. At the first
+//! instant (nothing applied yet) call only `update`.
+//!
+//! ```
+//! use quad_ctrl::estimation::{WindUkf, WindUkfSettings};
+//! use quad_dyn::{Params, Quadrotor, State};
+//! let model = Quadrotor::new(Params::default()).unwrap();
+//! let mut ukf = WindUkf::new(model, WindUkfSettings::default(), State::zeros()).unwrap();
+//! ukf.predict(&model.hover_input()).unwrap();
+//! ukf.update(&State::zeros()).unwrap();
+//! assert!(ukf.wind().norm() < 1e-6);
+//! ```
+
+use crate::error::CtrlError;
+use crate::scenario::SensorNoise;
+use crate::ukf::{Covariance, MeasurementModel, ProcessModel, SigmaPoints, Ukf};
+use nalgebra::{DMatrix, SMatrix, SVector, Vector3};
+use quad_dyn::{linearize_hover, Input, Quadrotor, State, NX};
+
+/// Size of the augmented state `z = [x; F]`.
+pub const NZ: usize = NX + 3;
+/// Augmented state `[x (12); F_wind (3)]`.
+pub type AugState = SVector<f64, NZ>;
+/// Augmented covariance.
+pub type AugCov = SMatrix<f64, NZ, NZ>;
+/// Index of the first wind-force component in [`AugState`].
+pub const IDX_WIND: usize = NX;
+
+/// Which state components the estimator measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum MeasurementSet {
+    /// The report's eq. 6.16: velocity and Euler rates (6). Leaves position, yaw and
+    /// the tilt/wind split unobservable (see the module documentation).
+    Report,
+    /// Position, velocity, Euler angles and Euler rates (12). Fully observable with
+    /// the wind; the default.
+    #[default]
+    Full,
+}
+
+const REPORT_IDX: [usize; 6] = [3, 4, 5, 9, 10, 11];
+const FULL_IDX: [usize; 12] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11];
+
+impl MeasurementSet {
+    /// Every set, for iteration.
+    pub const ALL: [Self; 2] = [Self::Report, Self::Full];
+
+    /// Indices into [`State`] of the measured components, in measurement order.
+    pub fn indices(&self) -> &'static [usize] {
+        match self {
+            Self::Report => &REPORT_IDX,
+            Self::Full => &FULL_IDX,
+        }
+    }
+
+    /// Number of measured components.
+    pub fn dim(&self) -> usize {
+        self.indices().len()
+    }
+
+    /// Name (`"report"`, `"full"`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Report => "report",
+            Self::Full => "full",
+        }
+    }
+
+    /// Parse `"report" | "full"`.
+    pub fn from_name(name: &str) -> Result<Self, CtrlError> {
+        match name {
+            "report" => Ok(Self::Report),
+            "full" => Ok(Self::Full),
+            _ => Err(CtrlError::InvalidSetting {
+                name: "measurement",
+                reason: "must be one of report, full",
+            }),
+        }
+    }
+}
+
+/// Standard deviations per block of the augmented state.
+///
+/// Used both for the process noise (units per sqrt(s): the per-step variance is
+/// `sigma^2 dt`) and for the initial covariance (plain units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BlockSigmas {
+    /// Position (m, or m/sqrt(s)).
+    pub position: f64,
+    /// Velocity (m/s, or m/s/sqrt(s)).
+    pub velocity: f64,
+    /// Euler angles (rad, or rad/sqrt(s)).
+    pub angle: f64,
+    /// Euler rates (rad/s, or rad/s/sqrt(s)).
+    pub rate: f64,
+    /// Wind force (N, or N/sqrt(s) for the random walk).
+    pub wind: f64,
+}
+
+impl BlockSigmas {
+    /// Sigma of each of the 15 augmented components.
+    pub fn sigmas(&self) -> AugState {
+        let mut s = AugState::zeros();
+        for i in 0..3 {
+            s[i] = self.position;
+            s[3 + i] = self.velocity;
+            s[6 + i] = self.angle;
+            s[9 + i] = self.rate;
+            s[IDX_WIND + i] = self.wind;
+        }
+        s
+    }
+
+    fn validate(&self, name: &'static str) -> Result<(), CtrlError> {
+        if self.sigmas().iter().all(|v| v.is_finite() && *v > 0.0) {
+            Ok(())
+        } else {
+            Err(CtrlError::InvalidSetting {
+                name,
+                reason: "every sigma must be finite and > 0",
+            })
+        }
+    }
+}
+
+/// Process-noise densities (per sqrt(s)); `Q = diag(sigma^2) dt` per predict step.
+pub type ProcessNoise = BlockSigmas;
+
+/// Settings of [`WindUkf`]; every default is tuned for scenario S1 (see the tests
+/// in `tests/estimation_wind.rs`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindUkfSettings {
+    /// Measured components. Default [`MeasurementSet::Full`] (wind observable).
+    pub measurement: MeasurementSet,
+    /// Nominal predict period, the control period (s). Default 0.02.
+    pub dt: f64,
+    /// RK4 steps per predict (>= 1). Default 1 (the model is smooth over 20 ms with
+    /// the input held; 1 step is within 1e-6 of the 1 ms plant on S1).
+    pub substeps: usize,
+    /// Sigma points and weights. Default: the report's kappa form, `kappa = 1`.
+    pub sigma_points: SigmaPoints,
+    /// Process noise densities. Defaults: position 1e-3 m/sqrt(s), velocity 1e-2
+    /// m/s/sqrt(s), angles 1e-3 rad/sqrt(s), rates 1e-2 rad/s/sqrt(s), wind random walk
+    /// 1.0 N/sqrt(s) (the S1 gust changes at up to 0.63 N/s).
+    pub process_noise: ProcessNoise,
+    /// Sensor noise sigmas, the `R` of the update. Default: [`SensorNoise::default`]
+    /// (the S1 sensors). The components of the chosen set must be > 0.
+    pub sensor_noise: SensorNoise,
+    /// Initial standard deviations. Defaults: position 0.1 m, velocity 0.1 m/s,
+    /// angles 0.02 rad, rates 0.05 rad/s, wind 2 N.
+    pub initial_sigma: BlockSigmas,
+}
+
+impl Default for WindUkfSettings {
+    fn default() -> Self {
+        Self {
+            measurement: MeasurementSet::Full,
+            dt: 0.02,
+            substeps: 1,
+            sigma_points: SigmaPoints::default(),
+            process_noise: BlockSigmas {
+                position: 1e-3,
+                velocity: 1e-2,
+                angle: 1e-3,
+                rate: 1e-2,
+                wind: 1.0,
+            },
+            sensor_noise: SensorNoise::default(),
+            initial_sigma: BlockSigmas {
+                position: 0.1,
+                velocity: 0.1,
+                angle: 0.02,
+                rate: 0.05,
+                wind: 2.0,
+            },
+        }
+    }
+}
+
+impl WindUkfSettings {
+    /// Check every setting.
+    pub fn validate(&self) -> Result<(), CtrlError> {
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(CtrlError::InvalidSetting {
+                name: "dt",
+                reason: "must be finite and > 0",
+            });
+        }
+        if self.substeps == 0 {
+            return Err(CtrlError::InvalidSetting {
+                name: "substeps",
+                reason: "must be >= 1",
+            });
+        }
+        self.sigma_points.weights(NZ)?;
+        self.process_noise.validate("process_noise")?;
+        self.initial_sigma.validate("initial_sigma")?;
+        self.sensor_noise.validate()?;
+        let s = self.sensor_noise.sigmas();
+        if !self.measurement.indices().iter().all(|&i| s[i] > 0.0) {
+            return Err(CtrlError::InvalidSetting {
+                name: "sensor_noise",
+                reason: "every measured component needs a sigma > 0",
+            });
+        }
+        Ok(())
+    }
+
+    fn q(&self, dt: f64) -> Result<Covariance<NZ>, CtrlError> {
+        Covariance::from_sigmas(&(self.process_noise.sigmas() * dt.sqrt()))
+    }
+
+    fn p0(&self) -> Result<Covariance<NZ>, CtrlError> {
+        Covariance::from_sigmas(&self.initial_sigma.sigmas())
+    }
+}
+
+/// The augmented process model: RK4 of the quadrotor with the force held, force constant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AugmentedModel {
+    /// The quadrotor.
+    pub model: Quadrotor,
+    /// RK4 steps per propagation (>= 1).
+    pub substeps: usize,
+}
+
+impl ProcessModel<NZ> for AugmentedModel {
+    type Input = Input;
+
+    fn propagate(&self, z: &AugState, u: &Input, dt: f64) -> AugState {
+        let f = z.fixed_rows::<3>(IDX_WIND).into_owned();
+        let mut x: State = z.fixed_rows::<NX>(0).into_owned();
+        let n = self.substeps.max(1);
+        let h = dt / n as f64;
+        for _ in 0..n {
+            x = quad_dyn::rk4_step(&self.model, &x, u, &f, h);
+        }
+        let mut out = *z;
+        out.fixed_rows_mut::<NX>(0).copy_from(&x);
+        out
+    }
+
+    fn input_is_finite(&self, u: &Input) -> bool {
+        u.iter().all(|v| v.is_finite())
+    }
+}
+
+/// Linear selection `y = z[idx]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Select<const M: usize>([usize; M]);
+
+impl<const M: usize> MeasurementModel<NZ, M> for Select<M> {
+    #[inline]
+    fn measure(&self, z: &AugState) -> SVector<f64, M> {
+        SVector::<f64, M>::from_fn(|i, _| z[self.0[i]])
+    }
+}
+
+/// The 15-state wind-estimating UKF (report ch. 6.3) on [`AugmentedModel`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindUkf {
+    ukf: Ukf<NZ>,
+    process: AugmentedModel,
+    settings: WindUkfSettings,
+    q: Covariance<NZ>,
+    p0: Covariance<NZ>,
+    r_report: Covariance<6>,
+    r_full: Covariance<12>,
+    last_nis: f64,
+}
+
+impl WindUkf {
+    /// A filter at state `x0` with zero wind and the initial covariance of `settings`.
+    pub fn new(model: Quadrotor, settings: WindUkfSettings, x0: State) -> Result<Self, CtrlError> {
+        settings.validate()?;
+        let s = settings.sensor_noise.sigmas();
+        // Unmeasured components get a placeholder sigma of 1 (never used by their set).
+        let pick = |i: usize| if s[i] > 0.0 { s[i] } else { 1.0 };
+        let r_report =
+            Covariance::from_sigmas(&SVector::<f64, 6>::from_fn(|i, _| pick(REPORT_IDX[i])))?;
+        let r_full =
+            Covariance::from_sigmas(&SVector::<f64, 12>::from_fn(|i, _| pick(FULL_IDX[i])))?;
+        let p0 = settings.p0()?;
+        let ukf = Ukf::new(augment(&x0)?, p0, settings.sigma_points)?;
+        Ok(Self {
+            ukf,
+            process: AugmentedModel {
+                model,
+                substeps: settings.substeps,
+            },
+            q: settings.q(settings.dt)?,
+            p0,
+            r_report,
+            r_full,
+            settings,
+            last_nis: 0.0,
+        })
+    }
+
+    /// Time update over the nominal period [`WindUkfSettings::dt`] with the thrusts
+    /// `u` (N) applied over it. State unchanged on error (non-finite `u`).
+    pub fn predict(&mut self, u: &Input) -> Result<(), CtrlError> {
+        self.ukf
+            .predict(&self.process, u, self.settings.dt, &self.q)
+    }
+
+    /// Time update over `dt` (s), the process noise scaled to `dt`.
+    pub fn predict_dt(&mut self, u: &Input, dt: f64) -> Result<(), CtrlError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(CtrlError::InvalidSetting {
+                name: "dt",
+                reason: "must be finite and > 0",
+            });
+        }
+        let q = self.q.scaled(dt / self.settings.dt)?;
+        self.ukf.predict(&self.process, u, dt, &q)
+    }
+
+    /// Measurement update with a measurement in state layout; only the components
+    /// of the configured set are used (and must be finite; the others may hold
+    /// anything, NaN included). State unchanged on error.
+    pub fn update(&mut self, y_full: &State) -> Result<(), CtrlError> {
+        let nis = match self.settings.measurement {
+            MeasurementSet::Report => {
+                let y = SVector::<f64, 6>::from_fn(|i, _| y_full[REPORT_IDX[i]]);
+                self.ukf.update(&Select(REPORT_IDX), &y, &self.r_report)?
+            }
+            MeasurementSet::Full => {
+                let y = SVector::<f64, 12>::from_fn(|i, _| y_full[FULL_IDX[i]]);
+                self.ukf.update(&Select(FULL_IDX), &y, &self.r_full)?
+            }
+        };
+        self.last_nis = nis;
+        Ok(())
+    }
+
+    /// Estimated quadrotor state.
+    pub fn state(&self) -> State {
+        self.ukf.state().fixed_rows::<NX>(0).into_owned()
+    }
+
+    /// Estimated external (wind) force (N, inertial).
+    pub fn wind(&self) -> Vector3<f64> {
+        self.ukf.state().fixed_rows::<3>(IDX_WIND).into_owned()
+    }
+
+    /// Estimated augmented state `[x; F]`.
+    pub fn augmented_state(&self) -> AugState {
+        *self.ukf.state()
+    }
+
+    /// Covariance of the augmented state.
+    pub fn covariance(&self) -> AugCov {
+        *self.ukf.covariance()
+    }
+
+    /// Restart at `x0` with zero wind and the initial covariance; counters cleared.
+    pub fn reset(&mut self, x0: &State) -> Result<(), CtrlError> {
+        self.ukf.reset(augment(x0)?, self.p0)?;
+        self.last_nis = 0.0;
+        Ok(())
+    }
+
+    /// Covariance repairs (jitter or reset) since construction or the last reset.
+    pub fn recoveries(&self) -> u64 {
+        self.ukf.recoveries()
+    }
+
+    /// Normalized innovation squared of the last update (chi-square with
+    /// `settings.measurement.dim()` degrees of freedom when the filter is consistent).
+    pub fn last_nis(&self) -> f64 {
+        self.last_nis
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &WindUkfSettings {
+        &self.settings
+    }
+
+    /// The process model.
+    pub fn process_model(&self) -> &AugmentedModel {
+        &self.process
+    }
+
+    /// The generic filter underneath.
+    pub fn inner(&self) -> &Ukf<NZ> {
+        &self.ukf
+    }
+
+    /// Mutable access to the generic filter (e.g. to inject a covariance in tests).
+    pub fn inner_mut(&mut self) -> &mut Ukf<NZ> {
+        &mut self.ukf
+    }
+}
+
+fn augment(x0: &State) -> Result<AugState, CtrlError> {
+    if !x0.iter().all(|v| v.is_finite()) {
+        return Err(CtrlError::NonFiniteObservation { what: "state" });
+    }
+    let mut z = AugState::zeros();
+    z.fixed_rows_mut::<NX>(0).copy_from(x0);
+    Ok(z)
+}
+
+/// Relative tolerance of the observability rank: singular values at most
+/// `OBSERVABILITY_RTOL * sigma_max` of the (block-row normalized) observability
+/// matrix count as zero. At hover the nonzero singular values are above 1e-3 of the
+/// largest and the zero ones below 1e-14, so the decision is not sensitive to it.
+pub const OBSERVABILITY_RTOL: f64 = 1e-9;
+
+/// Continuous-time Jacobian of the augmented model at hover (yaw 0): the 12-state
+/// `A` of [`linearize_hover`], `d v'/d F = I/m`, and `F' = 0`.
+pub fn augmented_hover_jacobian(model: &Quadrotor) -> AugCov {
+    let (a, _) = linearize_hover(model, 0.0);
+    let mut az = AugCov::zeros();
+    az.fixed_view_mut::<NX, NX>(0, 0).copy_from(&a);
+    let m = model.params().mass;
+    for i in 0..3 {
+        az[(3 + i, IDX_WIND + i)] = 1.0 / m;
+    }
+    az
+}
+
+/// Output matrix `C` (dim x 15) of a measurement set.
+pub fn output_matrix(set: MeasurementSet) -> DMatrix<f64> {
+    let idx = set.indices();
+    let mut c = DMatrix::zeros(idx.len(), NZ);
+    for (row, &i) in idx.iter().enumerate() {
+        c[(row, i)] = 1.0;
+    }
+    c
+}
+
+/// Observability matrix `[C; C A; ...; C A^14]` of the augmented system linearized at
+/// hover, each block row `C A^k` scaled to unit Frobenius norm (a rank-preserving
+/// balancing: the powers of `A` span many orders of magnitude). Setup/analysis code.
+pub fn observability_matrix(model: &Quadrotor, set: MeasurementSet) -> DMatrix<f64> {
+    let a = DMatrix::from_column_slice(NZ, NZ, augmented_hover_jacobian(model).as_slice());
+    let c = output_matrix(set);
+    let m = c.nrows();
+    let mut o = DMatrix::zeros(m * NZ, NZ);
+    let mut block = c;
+    for k in 0..NZ {
+        let n = block.norm();
+        let scaled = if n > 0.0 { &block / n } else { block.clone() };
+        o.view_mut((k * m, 0), (m, NZ)).copy_from(&scaled);
+        block = &block * &a;
+    }
+    o
+}
+
+/// Singular values of [`observability_matrix`], largest first.
+pub fn observability_singular_values(model: &Quadrotor, set: MeasurementSet) -> Vec<f64> {
+    let mut s: Vec<f64> = observability_matrix(model, set)
+        .singular_values()
+        .iter()
+        .copied()
+        .collect();
+    s.sort_by(|a, b| b.total_cmp(a));
+    s
+}
+
+/// Rank of the observability matrix of the augmented system at hover (SVD, relative
+/// tolerance [`OBSERVABILITY_RTOL`]). 15 means the state and the wind are observable.
+pub fn observability_rank(model: &Quadrotor, set: MeasurementSet) -> usize {
+    let s = observability_singular_values(model, set);
+    let tol = OBSERVABILITY_RTOL * s.first().copied().unwrap_or(0.0);
+    s.iter().filter(|&&v| v > tol).count()
+}
+
+/// Orthonormal basis (15 x k, one direction per column) of the unobservable subspace
+/// at hover: the right singular vectors of the observability matrix whose singular
+/// values are below the tolerance. Empty (15 x 0) when fully observable.
+pub fn unobservable_directions(model: &Quadrotor, set: MeasurementSet) -> DMatrix<f64> {
+    let o = observability_matrix(model, set);
+    // O^T O is 15 x 15: its eigenvectors are the right singular vectors of O.
+    let svd = o.svd(false, true);
+    let vt = svd.v_t.unwrap_or_else(|| DMatrix::zeros(0, NZ));
+    let smax = svd.singular_values.max();
+    let tol = OBSERVABILITY_RTOL * smax;
+    let cols: Vec<_> = (0..svd.singular_values.len())
+        .filter(|&i| svd.singular_values[i] <= tol)
+        .map(|i| vt.row(i).transpose())
+        .collect();
+    // Directions with no singular value at all (more columns than rows) cannot happen
+    // here: O has 15 * dim >= 15 rows.
+    if cols.is_empty() {
+        DMatrix::zeros(NZ, 0)
+    } else {
+        DMatrix::from_columns(&cols)
+    }
+}

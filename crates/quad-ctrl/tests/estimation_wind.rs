@@ -1,0 +1,121 @@
+//! Wind estimation on S1-like conditions, open loop.
+//!
+//! The NDI/ANDI controllers are built elsewhere, so the trajectory comes from a
+//! test-only "truth" controller: a cascaded PD on the *true* state with the *true*
+//! S1 wind fed forward (exact attitude inversion through `rotational_terms`). It
+//! flies the S1 figure-8 in the S1 gust, through the crate's closed-loop runner
+//! (`sim::simulate`: RK4 plant at 1 ms, 50 Hz ZOH, rotor limits, S1 sensor noise,
+//! seed 0). The controller also runs a [`WindUkf`] on the noisy measurements and
+//! the applied thrusts (`Observation::last_input`), exactly what ANDI will see;
+//! the estimate never feeds back into the control, so the filter is tested open
+//! loop, and the runner's metrics compute the wind-estimate RMS error after 10 s.
+
+use nalgebra::Vector3;
+use quad_ctrl::estimation::{WindUkf, WindUkfSettings};
+use quad_ctrl::scenario::Scenario;
+use quad_ctrl::sim::simulate;
+use quad_ctrl::{Controller, CtrlError, Observation};
+use quad_dyn::{Disturbance, Input, Quadrotor, Reference, State, StateExt};
+
+struct TruthPd {
+    model: Quadrotor,
+    reference: quad_dyn::AnyReference,
+    wind: Disturbance,
+    ukf: WindUkf,
+    first: bool,
+    x0: State,
+    errors: u64,
+}
+
+impl TruthPd {
+    fn new(scenario: &Scenario, settings: WindUkfSettings) -> Self {
+        let model = Quadrotor::new(scenario.params).unwrap();
+        Self {
+            model,
+            reference: scenario.reference,
+            wind: scenario.wind.build(scenario.seed).unwrap(),
+            ukf: WindUkf::new(model, settings, scenario.x0).unwrap(),
+            first: true,
+            x0: scenario.x0,
+            errors: 0,
+        }
+    }
+
+    fn control(&self, t: f64, x: &State) -> Input {
+        let p = self.model.params();
+        let r = self.reference.sample(t);
+        let (kp, kd) = (4.0, 4.0);
+        let f_wind = self.wind.mean_force(t);
+        let a_d = r.acc + (r.pos - x.position()) * kp + (r.vel - x.velocity()) * kd;
+        // m a = T b3 - drag v - m g e3 + F
+        let f_d =
+            a_d * p.mass + x.velocity() * p.drag + Vector3::new(0.0, 0.0, p.mass * p.g) - f_wind;
+        let thrust = f_d.norm();
+        let b3 = f_d / thrust;
+        // yaw 0: b3 = [cos(phi) sin(theta), -sin(phi), cos(phi) cos(theta)]
+        let phi_d = (-b3[1]).clamp(-1.0, 1.0).asin();
+        let theta_d = b3[0].atan2(b3[2]);
+        let eta_d = Vector3::new(phi_d, theta_d, r.yaw);
+        let (wn, zeta) = (12.0, 0.9);
+        let etadd = (eta_d - x.euler()) * (wn * wn) - x.euler_rates() * (2.0 * zeta * wn);
+        let rt = self.model.rotational_terms(&x.euler(), &x.euler_rates());
+        // J etadd = W^T M + dL - J' etadot  =>  M = W^-T (J etadd - dL + J' etadot)
+        let rhs = rt.j * etadd - rt.dl_deta + rt.jdot_etadot;
+        let m_b = rt.w.transpose().try_inverse().unwrap() * rhs;
+        let wrench = nalgebra::Vector4::new(thrust, m_b[0], m_b[1], m_b[2]);
+        self.model.mixer().thrusts(&wrench)
+    }
+}
+
+impl Controller for TruthPd {
+    fn name(&self) -> &'static str {
+        "truth-pd"
+    }
+
+    fn step(&mut self, t: f64, obs: &Observation) -> Result<Input, CtrlError> {
+        if !self.first && self.ukf.predict(&obs.last_input).is_err() {
+            self.errors += 1;
+        }
+        self.first = false;
+        if self.ukf.update(&obs.measurement).is_err() {
+            self.errors += 1;
+        }
+        Ok(self.control(t, &obs.state))
+    }
+
+    fn reset(&mut self) {
+        self.ukf.reset(&self.x0).unwrap();
+        self.first = true;
+    }
+
+    fn wind_estimate(&self) -> Option<Vector3<f64>> {
+        Some(self.ukf.wind())
+    }
+}
+
+/// Run S1 for `duration` s and return (wind RMS error after 10 s, tracking MSE, ctrl).
+fn run(settings: WindUkfSettings, duration: f64) -> (f64, Vector3<f64>, TruthPd) {
+    let scenario = Scenario {
+        duration,
+        ..Scenario::s1()
+    };
+    let mut ctrl = TruthPd::new(&scenario, settings);
+    let res = simulate(&mut ctrl, &scenario).unwrap();
+    assert!(!res.diverged, "truth controller diverged");
+    assert_eq!(res.controller_errors, 0);
+    (res.metrics.wind_est_rms.unwrap(), res.metrics.mse, ctrl)
+}
+
+#[test]
+fn s1_wind_estimate_rms_below_0p3_n_with_full_set() {
+    let (rms, mse, ctrl) = run(WindUkfSettings::default(), 100.0);
+    eprintln!("full set: wind RMS error after 10 s = {rms:.4} N, tracking MSE = {mse:?}");
+    assert_eq!(ctrl.errors, 0);
+    assert_eq!(ctrl.ukf.recoveries(), 0);
+    // the truth controller flies the figure-8 (so the test covers large tilts)
+    assert!(
+        mse.max() < 0.5,
+        "trajectory generator tracks poorly: {mse:?}"
+    );
+    assert!(rms <= 0.3, "wind RMS error {rms} N > 0.3 N");
+}
