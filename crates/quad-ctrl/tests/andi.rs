@@ -26,6 +26,12 @@ fn s1_targets_and_better_than_ndi_in_x() {
     assert_eq!(ra.controller_errors, 0);
     assert_eq!(ra.fallbacks, 0);
     let mse = ra.metrics.mse;
+    let m = &ra.metrics;
+    println!(
+        "ANDI S1: mse {:.3e} {:.3e} {:.3e} m^2, max error {:.3} {:.3} {:.3} m, rpm {:.0}..{:.0}, wind-est rms {:.3} N",
+        mse[0], mse[1], mse[2], m.max_error[0], m.max_error[1], m.max_error[2], m.rpm_range.0,
+        m.rpm_range.1, m.wind_est_rms.unwrap_or(f64::NAN)
+    );
     // measured (docs/controllers.md): 1.1e-4, 7.9e-5, 7.5e-5; target 0.02 on every axis
     for i in 0..3 {
         assert!(mse[i] < 4e-4, "axis {i}: mse {}", mse[i]);
@@ -41,6 +47,7 @@ fn s1_targets_and_better_than_ndi_in_x() {
     )
     .unwrap();
     let rn = simulate(&mut ndi, &sc).unwrap();
+    println!("NDI S1 x mse {:.3e} m^2 (true state)", rn.metrics.mse[0]);
     // same gains; estimation plus compensation must beat true-state NDI where the wind blows
     assert_eq!(andi.settings().ndi, *ndi.settings());
     assert!(

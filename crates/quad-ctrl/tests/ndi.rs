@@ -30,6 +30,18 @@ fn s1_beats_report_table_5_1() {
     assert_eq!(r.fallbacks, 0);
     assert_eq!(r.log.t.len(), sc.control_steps());
     let mse = r.metrics.mse;
+    let m = &r.metrics;
+    println!(
+        "NDI S1: mse {:.3e} {:.3e} {:.3e} m^2, max error {:.3} {:.3} {:.3} m, rpm {:.0}..{:.0}",
+        mse[0],
+        mse[1],
+        mse[2],
+        m.max_error[0],
+        m.max_error[1],
+        m.max_error[2],
+        m.rpm_range.0,
+        m.rpm_range.1
+    );
     // measured (docs/controllers.md): 2.2e-4, 1.0e-5, 3.6e-5; assert with a 4-5x margin
     let bound = [1e-3, 5e-5, 2e-4];
     for i in 0..3 {
