@@ -171,7 +171,8 @@ pub struct WindUkfSettings {
     pub sigma_points: SigmaPoints,
     /// Process noise densities. Defaults: position 1e-3 m/sqrt(s), velocity 1e-2
     /// m/s/sqrt(s), angles 1e-3 rad/sqrt(s), rates 1e-2 rad/s/sqrt(s), wind random walk
-    /// 1.0 N/sqrt(s) (the S1 gust changes at up to 0.63 N/s).
+    /// 0.3 N/sqrt(s) (tuned on S1: the gust changes at up to 0.63 N/s; larger values
+    /// follow it with less lag but pass more sensor noise).
     pub process_noise: ProcessNoise,
     /// Sensor noise sigmas, the `R` of the update. Default: [`SensorNoise::default`]
     /// (the S1 sensors). The components of the chosen set must be > 0.
@@ -193,7 +194,7 @@ impl Default for WindUkfSettings {
                 velocity: 1e-2,
                 angle: 1e-3,
                 rate: 1e-2,
-                wind: 1.0,
+                wind: 0.3,
             },
             sensor_noise: SensorNoise::default(),
             initial_sigma: BlockSigmas {
