@@ -1,0 +1,78 @@
+//! The UKF's predict and update perform no heap allocation (counting allocator).
+#![allow(unsafe_code)]
+
+use quad_ctrl::estimation::{MeasurementSet, WindUkf, WindUkfSettings};
+use quad_ctrl::scenario::SensorNoise;
+use quad_ctrl::sensors::Sensors;
+use quad_dyn::{Params, Quadrotor, State};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    let before = ALLOCS.load(Ordering::SeqCst);
+    let r = f();
+    (r, ALLOCS.load(Ordering::SeqCst) - before)
+}
+
+#[test]
+fn wind_ukf_steps_allocate_nothing() {
+    // the counter itself works
+    let (v, n) = count(|| std::hint::black_box(Vec::<u8>::with_capacity(16)));
+    assert!(n >= 1);
+    drop(v);
+    let model = Quadrotor::new(Params::default()).unwrap();
+    for set in MeasurementSet::ALL {
+        let settings = WindUkfSettings {
+            measurement: set,
+            ..WindUkfSettings::default()
+        };
+        let mut ukf = WindUkf::new(model, settings, State::zeros()).unwrap();
+        let mut sensors = Sensors::new(&SensorNoise::default(), 0);
+        let u = model.hover_input();
+        let (_, n) = count(|| {
+            for _ in 0..50 {
+                let y = sensors.measure(&State::zeros());
+                ukf.predict(&u).unwrap();
+                ukf.predict_dt(&u, 0.01).unwrap();
+                ukf.update(&y).unwrap();
+                std::hint::black_box(ukf.wind());
+                std::hint::black_box(ukf.covariance());
+            }
+        });
+        assert_eq!(n, 0, "{set:?}: {n} allocations in 50 steps");
+        // error paths and the covariance recovery allocate nothing either
+        let (_, n) = count(|| {
+            let mut bad = State::zeros();
+            bad[3] = f64::NAN;
+            assert!(ukf.update(&bad).is_err());
+            assert!(ukf.predict(&(u * f64::NAN)).is_err());
+            ukf.inner_mut()
+                .set_covariance_unchecked(-nalgebra::SMatrix::<f64, 15, 15>::identity());
+            ukf.predict(&u).unwrap();
+            ukf.update(&State::zeros()).unwrap();
+        });
+        assert_eq!(n, 0, "{set:?}: {n} allocations on error/recovery paths");
+        assert_eq!(ukf.recoveries(), 1);
+    }
+}
