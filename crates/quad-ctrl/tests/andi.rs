@@ -32,11 +32,11 @@ fn s1_targets_and_better_than_ndi_in_x() {
         mse[0], mse[1], mse[2], m.max_error[0], m.max_error[1], m.max_error[2], m.rpm_range.0,
         m.rpm_range.1, m.wind_est_rms.unwrap_or(f64::NAN)
     );
-    // measured (docs/controllers.md): 1.1e-4, 7.9e-5, 7.5e-5; target 0.02 on every axis
+    // measured (docs/controllers.md): 1.1e-4, 8.6e-5, 7.5e-5; target 0.02 on every axis
     for i in 0..3 {
         assert!(mse[i] < 4e-4, "axis {i}: mse {}", mse[i]);
     }
-    // wind estimate after the 10 s transient: measured 0.248 N, target 0.3 N
+    // wind estimate after the 10 s transient: measured 0.118 N, target 0.3 N
     let w = ra.metrics.wind_est_rms.unwrap();
     assert!(w < 0.3, "wind-estimate rms {w}");
 

@@ -90,3 +90,26 @@ fn s1_model_mismatch() {
         }
     }
 }
+
+/// ANDI at the default gains with and without the wind compensation.
+#[test]
+#[ignore]
+fn s1_andi_compensation() {
+    let sc = Scenario::s1();
+    let model = Quadrotor::new(sc.params).unwrap();
+    for comp in [true, false] {
+        let a = AndiSettings {
+            wind_compensation: comp,
+            ..Default::default()
+        };
+        let mut andi = Andi::new(model, sc.reference, a).unwrap();
+        let m = simulate(&mut andi, &sc).unwrap().metrics;
+        println!(
+            "ANDI compensation {comp}: mse {:.3e} {:.3e} {:.3e}, wind-est rms {:.3} N",
+            m.mse[0],
+            m.mse[1],
+            m.mse[2],
+            m.wind_est_rms.unwrap()
+        );
+    }
+}
