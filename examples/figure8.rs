@@ -23,6 +23,12 @@ enum Ctrl {
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
+enum Meas {
+    Full,
+    Report,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
 enum Wind {
     None,
     Sine,
@@ -55,6 +61,10 @@ struct Args {
     /// MPC without the vertical-speed constraint (the report's Table 4.1 configuration).
     #[arg(long)]
     no_state_constraints: bool,
+    /// ANDI's measurement set: full (position, velocity, angles, rates) or the report's
+    /// eq. 6.16 set (velocities and Euler rates; the wind is then not observable).
+    #[arg(long, value_enum, default_value = "full")]
+    measurement: Meas,
     /// Write the whole log as CSV to this path.
     #[arg(long)]
     csv: Option<std::path::PathBuf>,
@@ -66,6 +76,10 @@ fn build(args: &Args, sc: &Scenario) -> Result<Box<dyn Controller>, String> {
         dt: sc.control_dt(),
         horizon: args.horizon,
         state_constraints: !args.no_state_constraints,
+        measurement: match args.measurement {
+            Meas::Full => quad_ctrl::estimation::MeasurementSet::Full,
+            Meas::Report => quad_ctrl::estimation::MeasurementSet::Report,
+        },
     };
     let name = match args.ctrl {
         Ctrl::Lqr => "lqr",

@@ -3,9 +3,12 @@
 //! One place where the names `"lqr"`, `"ndi"`, `"andi"`, `"mpc"` map to types, used by
 //! the figure-8 example and the Python bindings.
 
+use crate::andi::{Andi, AndiSettings};
 use crate::controller::Controller;
 use crate::error::CtrlError;
+use crate::estimation::{MeasurementSet, WindUkfSettings};
 use crate::lqr::{Lqr, LqrSettings};
+use crate::ndi::{Ndi, NdiSettings};
 use crate::scenario::Scenario;
 use quad_dyn::Quadrotor;
 
@@ -21,6 +24,8 @@ pub struct Options {
     pub horizon: usize,
     /// MPC vertical-speed constraint on (report Table 4.2) or off (Table 4.1). Default on.
     pub state_constraints: bool,
+    /// ANDI's measurement set. Default [`MeasurementSet::Full`] (wind observable).
+    pub measurement: MeasurementSet,
 }
 
 impl Default for Options {
@@ -29,6 +34,7 @@ impl Default for Options {
             dt: 0.02,
             horizon: 50,
             state_constraints: true,
+            measurement: MeasurementSet::Full,
         }
     }
 }
@@ -50,7 +56,40 @@ pub fn build(
                 ..LqrSettings::default()
             },
         )?)),
-        "ndi" | "andi" | "mpc" => Err(CtrlError::InvalidSetting {
+        "ndi" => Ok(Box::new(Ndi::new(
+            model,
+            scenario.reference,
+            NdiSettings {
+                dt: opts.dt,
+                limits: scenario.limits,
+                ..NdiSettings::default()
+            },
+        )?)),
+        "andi" => {
+            let ndi = NdiSettings {
+                dt: opts.dt,
+                limits: scenario.limits,
+                ..NdiSettings::default()
+            };
+            let ukf = WindUkfSettings {
+                dt: opts.dt,
+                measurement: opts.measurement,
+                // the filter's sensor model is the scenario's sensors
+                sensor_noise: scenario.sensor_noise,
+                ..WindUkfSettings::default()
+            };
+            Ok(Box::new(Andi::new(
+                model,
+                scenario.reference,
+                AndiSettings {
+                    ndi,
+                    ukf,
+                    x0: scenario.x0,
+                    ..AndiSettings::default()
+                },
+            )?))
+        }
+        "mpc" => Err(CtrlError::InvalidSetting {
             name: "controller",
             reason: "not available in this build yet",
         }),
