@@ -176,7 +176,7 @@ fn main() -> ExitCode {
     println!("| metric | x | y | z |");
     println!("|---|---|---|---|");
     println!(
-        "| MSE (m^2) | {:.5} | {:.5} | {:.5} |",
+        "| MSE (m^2) | {:.3e} | {:.3e} | {:.3e} |",
         m.mse[0], m.mse[1], m.mse[2]
     );
     println!(
