@@ -13,6 +13,8 @@ pub mod bound;
 pub mod controller;
 pub mod error;
 pub mod estimation;
+pub mod factory;
+pub mod fastpath;
 pub mod linalg;
 pub mod lqr;
 pub mod metrics;
