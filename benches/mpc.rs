@@ -6,9 +6,7 @@
 //!
 //! Besides criterion's estimates (the mean time per step over the state cycle, per
 //! sample), setup prints each horizon's per-state distribution (median, p99, worst)
-//! from one timed pass over the recorded states, in wall-clock time and in the thread's
-//! on-CPU time (Linux `/proc/thread-self/schedstat`), which is what the step costs when
-//! the machine is shared and the thread gets descheduled.
+//! from one timed pass over the recorded states (wall-clock).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use quad_ctrl::mpc::{Mpc, MpcSettings};
@@ -46,14 +44,6 @@ fn recorded_states() -> Vec<(f64, State)> {
         .collect()
 }
 
-/// On-CPU time of the calling thread (s), from `/proc/thread-self/schedstat`
-/// (first field, ns); `None` where unavailable.
-fn thread_cpu_time() -> Option<f64> {
-    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
-    Some(ns * 1e-9)
-}
-
 fn bench_mpc(c: &mut Criterion) {
     let states = recorded_states();
     let sc = Scenario::s1();
@@ -68,37 +58,24 @@ fn bench_mpc(c: &mut Criterion) {
             ..MpcSettings::default()
         };
         let mut mpc = Mpc::new(model, sc.reference, settings).expect("valid MPC settings");
-        // One timed pass over the states: per-state distribution (wall, on-CPU).
-        let mut wall = Vec::with_capacity(states.len());
-        let mut cpu = Vec::with_capacity(states.len());
-        for (t, x) in &states {
-            let c0 = thread_cpu_time();
-            let start = Instant::now();
-            black_box(mpc.control(*t, x).expect("finite state"));
-            wall.push(start.elapsed().as_secs_f64());
-            if let (Some(a), Some(b)) = (c0, thread_cpu_time()) {
-                cpu.push(b - a);
-            }
-        }
-        let stats = |v: &mut Vec<f64>| {
-            if v.is_empty() {
-                return "n/a".to_string();
-            }
-            v.sort_by(|a, b| a.total_cmp(b));
-            let pct = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize] * 1e3;
-            format!(
-                "median {:.3} ms, p99 {:.3} ms, worst {:.3} ms",
-                pct(0.5),
-                pct(0.99),
-                pct(1.0)
-            )
-        };
+        // One timed pass over the states: per-state distribution.
+        let mut wall: Vec<f64> = states
+            .iter()
+            .map(|(t, x)| {
+                let start = Instant::now();
+                black_box(mpc.control(*t, x).expect("finite state"));
+                start.elapsed().as_secs_f64()
+            })
+            .collect();
+        wall.sort_by(|a, b| a.total_cmp(b));
+        let pct = |p: f64| wall[((wall.len() - 1) as f64 * p).round() as usize] * 1e3;
         println!(
-            "ctrl/mpc N={n}: {} states, fallbacks {} | wall: {} | on-CPU: {}",
+            "ctrl/mpc N={n}: {} states, fallbacks {}, per-state median {:.3} ms, p99 {:.3} ms, worst {:.3} ms",
             states.len(),
             mpc.status_counts().fallbacks(),
-            stats(&mut wall),
-            stats(&mut cpu)
+            pct(0.5),
+            pct(0.99),
+            pct(1.0)
         );
         let mut i = 0usize;
         group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {

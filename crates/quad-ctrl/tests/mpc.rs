@@ -422,13 +422,8 @@ fn s1_targets_at_horizon_50() {
         );
         assert!(!run.diverged);
         assert_eq!(run.fallbacks, 0);
-        for i in 0..3 {
-            assert!(
-                mt.mse[i] < report[i],
-                "axis {i}: {} vs {}",
-                mt.mse[i],
-                report[i]
-            );
+        for (i, limit) in report.iter().enumerate() {
+            assert!(mt.mse[i] < *limit, "axis {i}: {} vs {limit}", mt.mse[i]);
         }
         if state_constraints {
             assert!(mt.max_abs_vz <= 1.55, "max |vz| {}", mt.max_abs_vz);
