@@ -1,0 +1,358 @@
+//! The one place where controller names become controllers.
+//!
+//! `simulate`, `simulate_many` (and the controller classes later) all go through
+//! [`build_controller`], so a new controller is wired in by adding one match arm
+//! here (and its name to [`CONTROLLERS`]). Everything in this module is pure Rust:
+//! options are parsed out of Python beforehand, so controllers can be built with the
+//! GIL released and on rayon worker threads.
+
+use quad_ctrl::scenario::Scenario;
+use quad_ctrl::{Controller, CtrlError, Observation};
+use quad_dyn::Input;
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// Every controller name the factory knows, available or not (in documentation order).
+pub const CONTROLLERS: [&str; 5] = ["lqr", "ndi", "andi", "mpc", "open_loop"];
+
+/// The names of [`CONTROLLERS`] that this build can construct (kept in step with the
+/// match in [`build_controller`]; a unit test checks both ways).
+pub const AVAILABLE: &[&str] = &["open_loop"];
+
+/// A controller option value, converted from Python.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OptValue {
+    /// `True` / `False`.
+    Bool(bool),
+    /// An integer.
+    Int(i64),
+    /// A float.
+    Float(f64),
+    /// A string.
+    Str(String),
+    /// A flat sequence of floats (e.g. a diagonal weight).
+    Floats(Vec<f64>),
+}
+
+impl OptValue {
+    fn kind(&self) -> &'static str {
+        match self {
+            Self::Bool(_) => "bool",
+            Self::Int(_) => "int",
+            Self::Float(_) => "float",
+            Self::Str(_) => "str",
+            Self::Floats(_) => "sequence of floats",
+        }
+    }
+}
+
+/// Controller options by name. Each getter removes what it reads, so that
+/// [`Options::finish`] can reject the names nobody used (typos).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Options {
+    map: BTreeMap<String, OptValue>,
+}
+
+impl Options {
+    /// Empty options.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Add an option.
+    pub fn insert(&mut self, key: impl Into<String>, value: OptValue) {
+        self.map.insert(key.into(), value);
+    }
+
+    /// Names not yet consumed.
+    pub fn keys(&self) -> Vec<String> {
+        self.map.keys().cloned().collect()
+    }
+
+    /// Take a float option (ints are accepted); must be finite.
+    pub fn take_f64(&mut self, key: &'static str) -> Result<Option<f64>, FactoryError> {
+        match self.map.remove(key) {
+            None => Ok(None),
+            Some(OptValue::Float(v)) if v.is_finite() => Ok(Some(v)),
+            Some(OptValue::Int(v)) => Ok(Some(v as f64)),
+            Some(other) => Err(FactoryError::BadOption {
+                key,
+                reason: format!("must be a finite number, got {}", other.kind()),
+            }),
+        }
+    }
+
+    /// Take a non-negative integer option.
+    pub fn take_usize(&mut self, key: &'static str) -> Result<Option<usize>, FactoryError> {
+        match self.map.remove(key) {
+            None => Ok(None),
+            Some(OptValue::Int(v)) if v >= 0 => Ok(Some(v as usize)),
+            Some(other) => Err(FactoryError::BadOption {
+                key,
+                reason: format!("must be a non-negative integer, got {other:?}"),
+            }),
+        }
+    }
+
+    /// Take a boolean option.
+    pub fn take_bool(&mut self, key: &'static str) -> Result<Option<bool>, FactoryError> {
+        match self.map.remove(key) {
+            None => Ok(None),
+            Some(OptValue::Bool(v)) => Ok(Some(v)),
+            Some(other) => Err(FactoryError::BadOption {
+                key,
+                reason: format!("must be a bool, got {}", other.kind()),
+            }),
+        }
+    }
+
+    /// Take a string option.
+    pub fn take_str(&mut self, key: &'static str) -> Result<Option<String>, FactoryError> {
+        match self.map.remove(key) {
+            None => Ok(None),
+            Some(OptValue::Str(v)) => Ok(Some(v)),
+            Some(other) => Err(FactoryError::BadOption {
+                key,
+                reason: format!("must be a str, got {}", other.kind()),
+            }),
+        }
+    }
+
+    /// Take a vector option of exactly `N` finite floats; a scalar is repeated `N` times.
+    pub fn take_vec<const N: usize>(
+        &mut self,
+        key: &'static str,
+    ) -> Result<Option<[f64; N]>, FactoryError> {
+        let bad = |reason: String| FactoryError::BadOption { key, reason };
+        let v = match self.map.remove(key) {
+            None => return Ok(None),
+            Some(OptValue::Float(v)) => [v; N],
+            Some(OptValue::Int(v)) => [v as f64; N],
+            Some(OptValue::Floats(v)) if v.len() == N => {
+                let mut a = [0.0; N];
+                a.copy_from_slice(&v);
+                a
+            }
+            Some(OptValue::Floats(v)) => {
+                return Err(bad(format!("must have {N} entries, got {}", v.len())))
+            }
+            Some(other) => {
+                return Err(bad(format!(
+                    "must be a number or {N} numbers, got {}",
+                    other.kind()
+                )))
+            }
+        };
+        if v.iter().all(|x| x.is_finite()) {
+            Ok(Some(v))
+        } else {
+            Err(bad("contains NaN or inf".into()))
+        }
+    }
+
+    /// Fail if any option was not consumed by the controller being built.
+    pub fn finish(self, controller: &str) -> Result<(), FactoryError> {
+        if self.map.is_empty() {
+            Ok(())
+        } else {
+            Err(FactoryError::UnknownOptions {
+                controller: controller.to_string(),
+                names: self.keys(),
+            })
+        }
+    }
+}
+
+/// Why a controller could not be built.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FactoryError {
+    /// The name is not one of [`CONTROLLERS`].
+    UnknownController(String),
+    /// The name is known but its Rust implementation is not wired into this build.
+    NotAvailable(&'static str),
+    /// An option has the wrong type or value.
+    BadOption {
+        /// Option name.
+        key: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Options that the controller does not take.
+    UnknownOptions {
+        /// Controller name.
+        controller: String,
+        /// The unused option names.
+        names: Vec<String>,
+    },
+    /// The controller's constructor failed.
+    Ctrl(CtrlError),
+}
+
+impl fmt::Display for FactoryError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::UnknownController(n) => write!(
+                f,
+                "unknown controller '{n}': expected one of {}",
+                CONTROLLERS.join(", ")
+            ),
+            Self::NotAvailable(n) => write!(f, "controller '{n}' is not available"),
+            Self::BadOption { key, reason } => write!(f, "option `{key}` {reason}"),
+            Self::UnknownOptions { controller, names } => write!(
+                f,
+                "unknown option(s) for controller '{controller}': {}",
+                names.join(", ")
+            ),
+            Self::Ctrl(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for FactoryError {}
+
+impl From<CtrlError> for FactoryError {
+    fn from(e: CtrlError) -> Self {
+        Self::Ctrl(e)
+    }
+}
+
+/// Build the controller `name` for `scenario` (its parameters, control rate and
+/// reference), configured by `options`. Every option must be used.
+///
+/// The controller's model is `scenario.params`; callers that study model mismatch
+/// pass a scenario whose `params` are the controller's nominal ones.
+pub fn build_controller(
+    name: &str,
+    mut options: Options,
+    scenario: &Scenario,
+) -> Result<Box<dyn Controller>, FactoryError> {
+    scenario.validate()?;
+    let ctrl: Box<dyn Controller> = match name {
+        // Wire-up point: each arm reads its options with `options.take_*`, builds the
+        // Rust controller from `scenario` and boxes it.
+        //
+        // "lqr": quad_ctrl::lqr (on main, being written) -- options q (12), r (4).
+        // "ndi": quad_ctrl::ndi (branch ndi).
+        // "andi": quad_ctrl::andi (branch ndi, needs the UKF of branch ukf).
+        // "mpc": quad_ctrl::mpc (branch mpc) -- options horizon, state_constraints.
+        "lqr" => return Err(FactoryError::NotAvailable("lqr")),
+        "ndi" => return Err(FactoryError::NotAvailable("ndi")),
+        "andi" => return Err(FactoryError::NotAvailable("andi")),
+        "mpc" => return Err(FactoryError::NotAvailable("mpc")),
+        "open_loop" => {
+            let thrust = options.take_vec::<4>("thrust")?;
+            Box::new(OpenLoop::new(scenario, thrust)?)
+        }
+        other => return Err(FactoryError::UnknownController(other.to_string())),
+    };
+    options.finish(name)?;
+    Ok(ctrl)
+}
+
+/// Open-loop baseline: holds constant rotor thrusts (default: hover, `m g / 4` each).
+///
+/// Not a flight controller: it is the zero of every comparison (what the wind does
+/// to an uncontrolled vehicle) and an exactly predictable run for tests (with no
+/// wind, the vehicle stays at rest at the origin).
+#[derive(Debug, Clone, Copy)]
+pub struct OpenLoop {
+    u: Input,
+}
+
+impl OpenLoop {
+    /// Hold `thrust` (N per rotor; `None` = hover thrust of `scenario.params`).
+    pub fn new(scenario: &Scenario, thrust: Option<[f64; 4]>) -> Result<Self, FactoryError> {
+        let u = match thrust {
+            Some(t) => Input::from_column_slice(&t),
+            None => Input::repeat(scenario.params.hover_thrust()),
+        };
+        if u.iter().all(|f| f.is_finite() && *f >= 0.0) {
+            Ok(Self { u })
+        } else {
+            Err(FactoryError::BadOption {
+                key: "thrust",
+                reason: "must be finite and >= 0 (N)".into(),
+            })
+        }
+    }
+}
+
+impl Controller for OpenLoop {
+    fn name(&self) -> &'static str {
+        "open_loop"
+    }
+    fn step(&mut self, _t: f64, _obs: &Observation) -> Result<Input, CtrlError> {
+        Ok(self.u)
+    }
+    fn reset(&mut self) {}
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_and_unavailable_names() {
+        let s = Scenario::s1();
+        let e = build_controller("pid", Options::new(), &s).err().unwrap();
+        assert!(e.to_string().contains("unknown controller 'pid'"));
+        for n in ["lqr", "ndi", "andi", "mpc"] {
+            if let Err(FactoryError::NotAvailable(_)) = build_controller(n, Options::new(), &s) {
+                assert_eq!(
+                    FactoryError::NotAvailable(n).to_string(),
+                    format!("controller '{n}' is not available")
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn available_list_matches_the_factory() {
+        let s = Scenario::s1();
+        for n in CONTROLLERS {
+            let r = build_controller(n, Options::new(), &s);
+            let not_available = matches!(r, Err(FactoryError::NotAvailable(_)));
+            assert_eq!(AVAILABLE.contains(&n), !not_available, "{n}");
+            if AVAILABLE.contains(&n) {
+                assert!(r.is_ok(), "{n} must build on S1 with default options");
+            }
+        }
+    }
+
+    #[test]
+    fn unused_options_are_rejected() {
+        let s = Scenario::s1();
+        let mut o = Options::new();
+        o.insert("horizn", OptValue::Int(3));
+        let e = build_controller("open_loop", o, &s).err().unwrap();
+        assert_eq!(
+            e.to_string(),
+            "unknown option(s) for controller 'open_loop': horizn"
+        );
+    }
+
+    #[test]
+    fn option_types_are_checked() {
+        let mut o = Options::new();
+        o.insert("thrust", OptValue::Str("x".into()));
+        o.insert("n", OptValue::Int(-1));
+        o.insert("v", OptValue::Floats(vec![1.0, 2.0]));
+        assert!(o.take_vec::<4>("thrust").is_err());
+        assert!(o.take_usize("n").is_err());
+        assert!(o.take_vec::<4>("v").is_err());
+        assert!(o.finish("x").is_ok());
+    }
+
+    #[test]
+    fn open_loop_holds_its_thrust() {
+        let s = Scenario::s1();
+        let mut o = Options::new();
+        o.insert("thrust", OptValue::Floats(vec![1.0, 1.5, 2.0, 2.5]));
+        let mut c = build_controller("open_loop", o, &s).unwrap();
+        let obs = Observation::perfect(quad_dyn::State::zeros(), Input::zeros());
+        assert_eq!(c.step(0.0, &obs).unwrap(), Input::new(1.0, 1.5, 2.0, 2.5));
+        let mut neg = Options::new();
+        neg.insert("thrust", OptValue::Float(-1.0));
+        assert!(build_controller("open_loop", neg, &s).is_err());
+    }
+}

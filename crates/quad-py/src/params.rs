@@ -1,0 +1,189 @@
+//! `quadrs.Params`: the physical parameters (report Table 3.1), validated on every change.
+
+use crate::errors::IntoPyResult;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use quad_dyn::Params;
+
+/// Physical parameters of the quadrotor (SI units); defaults are the report's Table 3.1.
+///
+/// `Params(**overrides)` takes any subset of the fields as keywords. Every field is a
+/// property; assigning an invalid value (non-finite, or <= 0 for mass, arm,
+/// inertias, kf and g; < 0 for km and drag) raises `ValueError` naming the field and
+/// leaves the object unchanged.
+#[pyclass(name = "Params", module = "quadrs._quadrs")]
+#[derive(Debug, Clone, Copy)]
+pub struct PyParams {
+    /// The validated parameters.
+    pub inner: Params,
+}
+
+/// The nine field names, in `Params` order.
+pub const FIELDS: [&str; 9] = ["mass", "arm", "ix", "iy", "iz", "kf", "km", "drag", "g"];
+
+impl PyParams {
+    fn set(&mut self, f: impl FnOnce(&mut Params)) -> PyResult<()> {
+        let mut p = self.inner;
+        f(&mut p);
+        p.validate().py()?;
+        self.inner = p;
+        Ok(())
+    }
+
+    /// The parameters of an optional `Params` argument, defaults if `None`.
+    pub fn or_default(p: Option<PyRef<'_, PyParams>>) -> Params {
+        p.map(|p| p.inner).unwrap_or_default()
+    }
+
+    fn values(&self) -> [f64; 9] {
+        let p = &self.inner;
+        [p.mass, p.arm, p.ix, p.iy, p.iz, p.kf, p.km, p.drag, p.g]
+    }
+}
+
+#[pymethods]
+impl PyParams {
+    #[new]
+    #[pyo3(signature = (*, mass=None, arm=None, ix=None, iy=None, iz=None, kf=None, km=None, drag=None, g=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        mass: Option<f64>,
+        arm: Option<f64>,
+        ix: Option<f64>,
+        iy: Option<f64>,
+        iz: Option<f64>,
+        kf: Option<f64>,
+        km: Option<f64>,
+        drag: Option<f64>,
+        g: Option<f64>,
+    ) -> PyResult<Self> {
+        let d = Params::default();
+        let p = Params {
+            mass: mass.unwrap_or(d.mass),
+            arm: arm.unwrap_or(d.arm),
+            ix: ix.unwrap_or(d.ix),
+            iy: iy.unwrap_or(d.iy),
+            iz: iz.unwrap_or(d.iz),
+            kf: kf.unwrap_or(d.kf),
+            km: km.unwrap_or(d.km),
+            drag: drag.unwrap_or(d.drag),
+            g: g.unwrap_or(d.g),
+        };
+        p.validate().py()?;
+        Ok(Self { inner: p })
+    }
+
+    /// Mass m (kg).
+    #[getter]
+    fn mass(&self) -> f64 {
+        self.inner.mass
+    }
+    #[setter]
+    fn set_mass(&mut self, v: f64) -> PyResult<()> {
+        self.set(|p| p.mass = v)
+    }
+    /// Arm length l, centre of mass to rotor axis (m).
+    #[getter]
+    fn arm(&self) -> f64 {
+        self.inner.arm
+    }
+    #[setter]
+    fn set_arm(&mut self, v: f64) -> PyResult<()> {
+        self.set(|p| p.arm = v)
+    }
+    /// Inertia about body x (kg m^2).
+    #[getter]
+    fn ix(&self) -> f64 {
+        self.inner.ix
+    }
+    #[setter]
+    fn set_ix(&mut self, v: f64) -> PyResult<()> {
+        self.set(|p| p.ix = v)
+    }
+    /// Inertia about body y (kg m^2).
+    #[getter]
+    fn iy(&self) -> f64 {
+        self.inner.iy
+    }
+    #[setter]
+    fn set_iy(&mut self, v: f64) -> PyResult<()> {
+        self.set(|p| p.iy = v)
+    }
+    /// Inertia about body z (kg m^2).
+    #[getter]
+    fn iz(&self) -> f64 {
+        self.inner.iz
+    }
+    #[setter]
+    fn set_iz(&mut self, v: f64) -> PyResult<()> {
+        self.set(|p| p.iz = v)
+    }
+    /// Thrust coefficient Kf, f = Kf w^2 (N s^2/rad^2).
+    #[getter]
+    fn kf(&self) -> f64 {
+        self.inner.kf
+    }
+    #[setter]
+    fn set_kf(&mut self, v: f64) -> PyResult<()> {
+        self.set(|p| p.kf = v)
+    }
+    /// Drag-moment coefficient Km, tau = Km w^2 (N m s^2/rad^2).
+    #[getter]
+    fn km(&self) -> f64 {
+        self.inner.km
+    }
+    #[setter]
+    fn set_km(&mut self, v: f64) -> PyResult<()> {
+        self.set(|p| p.km = v)
+    }
+    /// Linear translational drag coefficient A, force -A v (N s/m).
+    #[getter]
+    fn drag(&self) -> f64 {
+        self.inner.drag
+    }
+    #[setter]
+    fn set_drag(&mut self, v: f64) -> PyResult<()> {
+        self.set(|p| p.drag = v)
+    }
+    /// Gravitational acceleration (m/s^2).
+    #[getter]
+    fn g(&self) -> f64 {
+        self.inner.g
+    }
+    #[setter]
+    fn set_g(&mut self, v: f64) -> PyResult<()> {
+        self.set(|p| p.g = v)
+    }
+
+    /// Per-rotor thrust at hover, m g / 4 (N).
+    #[getter]
+    fn hover_thrust(&self) -> f64 {
+        self.inner.hover_thrust()
+    }
+
+    /// The fields as a dict (SI units).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in FIELDS.iter().zip(self.values()) {
+            d.set_item(*k, v)?;
+        }
+        Ok(d)
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other
+            .cast::<PyParams>()
+            .map(|o| o.borrow().inner == self.inner)
+            .unwrap_or(false)
+    }
+
+    fn __repr__(&self) -> String {
+        let body = FIELDS
+            .iter()
+            .zip(self.values())
+            .map(|(k, v)| format!("{k}={v:?}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        format!("Params({body})")
+    }
+}

@@ -1,0 +1,571 @@
+//! `quadrs.simulate`, `quadrs.simulate_many` and the `SimResult` they return.
+//!
+//! Python arguments are parsed into a pure-Rust [`RunSpec`] first; the run itself
+//! (controller construction and the whole closed loop) happens inside `py.detach`,
+//! with the GIL released, and, for `simulate_many`, on rayon worker threads.
+
+use crate::convert::{positive, rows_to_py, slice_to_py, vector};
+use crate::errors::{factory_error, value_error};
+use crate::factory::{build_controller, FactoryError, OptValue, Options};
+use crate::params::PyParams;
+use nalgebra::Vector3;
+use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::PyRuntimeError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
+use quad_ctrl::scenario::{Scenario, SensorNoise, WindSpec};
+use quad_ctrl::sim::SimResult;
+use quad_dyn::{AnyReference, Hover, Params, NX};
+use rayon::prelude::*;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::PathBuf;
+
+/// One closed-loop run, fully specified, without any Python object.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    /// Controller name (see [`crate::factory::CONTROLLERS`]).
+    pub controller: String,
+    /// Controller options (consumed by the factory).
+    pub options: Options,
+    /// Plant, reference, wind, sensors and timing.
+    pub scenario: Scenario,
+    /// The controller's model parameters if they differ from the plant's.
+    pub controller_params: Option<Params>,
+}
+
+/// Build the controller and run the closed loop (no GIL needed).
+pub fn run(spec: &RunSpec) -> Result<SimResult, FactoryError> {
+    let mut ctrl_scenario = spec.scenario;
+    if let Some(p) = spec.controller_params {
+        ctrl_scenario.params = p;
+    }
+    let mut ctrl = build_controller(&spec.controller, spec.options.clone(), &ctrl_scenario)?;
+    Ok(quad_ctrl::sim::simulate(ctrl.as_mut(), &spec.scenario)?)
+}
+
+/// Convert a Python option value.
+fn opt_value(key: &str, v: &Bound<'_, PyAny>) -> PyResult<OptValue> {
+    if v.is_instance_of::<PyBool>() {
+        return Ok(OptValue::Bool(v.extract()?));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return v
+            .extract::<i64>()
+            .map(OptValue::Int)
+            .map_err(|_| value_error(format!("option `{key}` is out of range")));
+    }
+    if v.is_instance_of::<PyFloat>() {
+        return Ok(OptValue::Float(v.extract()?));
+    }
+    if v.is_instance_of::<PyString>() {
+        return Ok(OptValue::Str(v.extract()?));
+    }
+    if let Ok(x) = v.extract::<f64>() {
+        // numpy scalars and other objects with __float__
+        return Ok(OptValue::Float(x));
+    }
+    let np = v.py().import("numpy")?;
+    let arr = np
+        .call_method1("asarray", (v, "float64"))
+        .and_then(|a| a.call_method0("ravel"))
+        .and_then(|a| a.extract::<Vec<f64>>())
+        .map_err(|_| value_error(format!("option `{key}` has an unsupported type")))?;
+    Ok(OptValue::Floats(arr))
+}
+
+fn sensor_noise(v: &Bound<'_, PyAny>) -> PyResult<SensorNoise> {
+    if v.is_none() {
+        return Ok(SensorNoise::zero());
+    }
+    if v.is_instance_of::<PyBool>() {
+        return Ok(if v.extract::<bool>()? {
+            SensorNoise::default()
+        } else {
+            SensorNoise::zero()
+        });
+    }
+    let d = v.cast::<PyDict>().map_err(|_| {
+        value_error("`sensor_noise` must be None, a bool or a dict with keys position, velocity, angle, rate")
+    })?;
+    let mut n = SensorNoise::default();
+    for (k, val) in d.iter() {
+        let k: String = k.extract()?;
+        let x: f64 = val
+            .extract()
+            .map_err(|_| value_error(format!("`sensor_noise['{k}']` must be a number")))?;
+        match k.as_str() {
+            "position" => n.position = x,
+            "velocity" => n.velocity = x,
+            "angle" => n.angle = x,
+            "rate" => n.rate = x,
+            _ => return Err(value_error(format!(
+                "`sensor_noise` has unknown key '{k}' (expected position, velocity, angle, rate)"
+            ))),
+        }
+    }
+    n.validate()
+        .map_err(|_| value_error("`sensor_noise`: every sigma must be finite and >= 0"))?;
+    Ok(n)
+}
+
+fn params_arg(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Params> {
+    v.cast::<PyParams>()
+        .map(|p| p.borrow().inner)
+        .map_err(|_| value_error(format!("`{key}` must be a quadrs.Params")))
+}
+
+fn float_arg(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
+    v.extract::<f64>()
+        .map_err(|_| value_error(format!("`{key}` must be a number")))
+}
+
+/// Parse the arguments of `simulate` into a [`RunSpec`]. Scenario keywords are taken
+/// out of `options`; everything else goes to the controller factory.
+pub fn make_spec(
+    controller: &str,
+    duration: f64,
+    wind: &str,
+    seed: i128,
+    control_rate: f64,
+    options: Option<&Bound<'_, PyDict>>,
+) -> PyResult<RunSpec> {
+    let mut s = Scenario::s1();
+    s.duration = positive("duration", duration)?;
+    s.control_rate = positive("control_rate", control_rate)?;
+    s.seed = u64::try_from(seed).map_err(|_| {
+        value_error(format!(
+            "`seed` must be an integer in [0, 2^64), got {seed}"
+        ))
+    })?;
+    s.wind = WindSpec::from_name(wind).map_err(|_| {
+        value_error(format!(
+            "unknown wind '{wind}': expected one of none, sine, band, noise"
+        ))
+    })?;
+    let mut opts = Options::new();
+    let mut controller_params = None;
+    let mut noise_sigma: Option<f64> = None;
+    let mut band_rms: Option<Vector3<f64>> = None;
+    let mut band_cutoff: Option<f64> = None;
+    if let Some(d) = options {
+        for (k, v) in d.iter() {
+            let key: String = k.extract()?;
+            match key.as_str() {
+                "params" => s.params = params_arg("params", &v)?,
+                "controller_params" => {
+                    controller_params = Some(params_arg("controller_params", &v)?)
+                }
+                "x0" => s.x0 = vector::<NX>("x0", &v)?,
+                "plant_dt" => s.plant_dt = positive("plant_dt", float_arg("plant_dt", &v)?)?,
+                "sensor_noise" => s.sensor_noise = sensor_noise(&v)?,
+                "reference" => {
+                    s.reference = if let Ok(name) = v.extract::<String>() {
+                        if name == "figure8" {
+                            AnyReference::default()
+                        } else {
+                            return Err(value_error(format!(
+                                "unknown reference '{name}': expected 'figure8' or a hover point (x, y, z)"
+                            )));
+                        }
+                    } else {
+                        let p = vector::<3>("reference", &v)?;
+                        AnyReference::Hover(Hover::new(p, 0.0).map_err(crate::errors::dyn_error)?)
+                    }
+                }
+                "noise_sigma" => {
+                    let x = float_arg("noise_sigma", &v)?;
+                    if !(x.is_finite() && x >= 0.0) {
+                        return Err(value_error(format!(
+                            "`noise_sigma` must be finite and >= 0, got {x}"
+                        )));
+                    }
+                    noise_sigma = Some(x);
+                }
+                "band_rms" => band_rms = Some(vector::<3>("band_rms", &v)?),
+                "band_cutoff" => {
+                    band_cutoff = Some(positive("band_cutoff", float_arg("band_cutoff", &v)?)?)
+                }
+                _ => opts.insert(key.clone(), opt_value(&key, &v)?),
+            }
+        }
+    }
+    if let Some(sigma) = noise_sigma {
+        s.wind = match s.wind {
+            WindSpec::None | WindSpec::Noise { .. } => WindSpec::Noise { sigma },
+            WindSpec::Sine | WindSpec::SineNoise { .. } => WindSpec::SineNoise { sigma },
+            WindSpec::Band { .. } => {
+                return Err(value_error(
+                    "`noise_sigma` applies to wind 'none', 'sine' or 'noise', not 'band'",
+                ))
+            }
+        };
+    }
+    if band_rms.is_some() || band_cutoff.is_some() {
+        match (&mut s.wind, WindSpec::default_band()) {
+            (WindSpec::Band { rms, cutoff_hz }, WindSpec::Band { .. }) => {
+                if let Some(r) = band_rms {
+                    *rms = r;
+                }
+                if let Some(c) = band_cutoff {
+                    *cutoff_hz = c;
+                }
+            }
+            _ => {
+                return Err(value_error(
+                    "`band_rms` / `band_cutoff` apply only to wind 'band'",
+                ))
+            }
+        }
+    }
+    s.validate().map_err(crate::errors::ctrl_error)?;
+    if let Some(p) = controller_params {
+        p.validate().map_err(crate::errors::dyn_error)?;
+    }
+    Ok(RunSpec {
+        controller: controller.to_string(),
+        options: opts,
+        scenario: s,
+        controller_params,
+    })
+}
+
+/// Result of a closed-loop run: one row per control step (50 Hz by default).
+#[pyclass(name = "SimResult", module = "quadrs._quadrs", frozen)]
+pub struct PySimResult {
+    /// Controller name.
+    #[pyo3(get)]
+    controller: String,
+    /// Time of each control instant (s), shape (n,).
+    #[pyo3(get)]
+    t: Py<PyArray1<f64>>,
+    /// True state (n, 12).
+    #[pyo3(get)]
+    x: Py<PyArray2<f64>>,
+    /// Reference state (n, 12): position, velocity, yaw; other entries 0.
+    #[pyo3(get)]
+    x_ref: Py<PyArray2<f64>>,
+    /// Applied rotor thrusts after the actuator limits (n, 4), N.
+    #[pyo3(get)]
+    u: Py<PyArray2<f64>>,
+    /// Rotor speeds of `u` (n, 4), rpm.
+    #[pyo3(get)]
+    rpm: Py<PyArray2<f64>>,
+    /// True wind force (n, 3), N, inertial, without its white-noise part.
+    #[pyo3(get)]
+    wind: Py<PyArray2<f64>>,
+    /// The controller's wind estimate (n, 3), N, or None.
+    #[pyo3(get)]
+    wind_est: Option<Py<PyArray2<f64>>>,
+    /// Whether a rotor command was clamped (n,).
+    #[pyo3(get)]
+    saturated: Py<PyArray1<bool>>,
+    /// Controller compute time per control step (n,), s.
+    #[pyo3(get)]
+    compute_time: Py<PyArray1<f64>>,
+    /// Per-axis mean-square position error (3,), m^2.
+    #[pyo3(get)]
+    mse: Py<PyArray1<f64>>,
+    inner: SimResult,
+}
+
+impl PySimResult {
+    /// Wrap a Rust result (copies the log into numpy arrays once).
+    pub fn new(py: Python<'_>, controller: &str, r: SimResult) -> Self {
+        let log = &r.log;
+        Self {
+            controller: controller.to_string(),
+            t: slice_to_py(py, &log.t).unbind(),
+            x: rows_to_py(py, &log.x).unbind(),
+            x_ref: rows_to_py(py, &log.x_ref).unbind(),
+            u: rows_to_py(py, &log.u).unbind(),
+            rpm: rows_to_py(py, &log.rpm).unbind(),
+            wind: rows_to_py(py, &log.wind).unbind(),
+            wind_est: log.wind_est.as_ref().map(|w| rows_to_py(py, w).unbind()),
+            saturated: PyArray1::from_slice(py, &log.saturated).unbind(),
+            compute_time: slice_to_py(py, &log.compute_time).unbind(),
+            mse: PyArray1::from_slice(py, r.metrics.mse.as_slice()).unbind(),
+            inner: r,
+        }
+    }
+
+    fn arrays<'py>(&self, py: Python<'py>) -> Vec<(&'static str, Option<Bound<'py, PyAny>>)> {
+        vec![
+            ("t", Some(self.t.bind(py).clone().into_any())),
+            ("x", Some(self.x.bind(py).clone().into_any())),
+            ("x_ref", Some(self.x_ref.bind(py).clone().into_any())),
+            ("u", Some(self.u.bind(py).clone().into_any())),
+            ("rpm", Some(self.rpm.bind(py).clone().into_any())),
+            ("wind", Some(self.wind.bind(py).clone().into_any())),
+            (
+                "wind_est",
+                self.wind_est
+                    .as_ref()
+                    .map(|w| w.bind(py).clone().into_any()),
+            ),
+            (
+                "saturated",
+                Some(self.saturated.bind(py).clone().into_any()),
+            ),
+            (
+                "compute_time",
+                Some(self.compute_time.bind(py).clone().into_any()),
+            ),
+            ("mse", Some(self.mse.bind(py).clone().into_any())),
+        ]
+    }
+}
+
+#[pymethods]
+impl PySimResult {
+    /// Summary metrics: mse, rms, max_error (m^2 / m per axis), saturation_time (s),
+    /// vz_violation, max_abs_vz (m/s), control_effort (N^2 s), rpm_min, rpm_max (rpm),
+    /// wind_est_rms (N, None if not estimated), compute_median, compute_max (s),
+    /// controller_errors, fallbacks, diverged.
+    #[getter]
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let m = &self.inner.metrics;
+        let d = PyDict::new(py);
+        d.set_item("mse", m.mse.as_slice().to_vec())?;
+        d.set_item("rms", m.rms.as_slice().to_vec())?;
+        d.set_item("max_error", m.max_error.as_slice().to_vec())?;
+        d.set_item("saturation_time", m.saturation_time)?;
+        d.set_item("vz_violation", m.vz_violation)?;
+        d.set_item("max_abs_vz", m.max_abs_vz)?;
+        d.set_item("control_effort", m.control_effort)?;
+        d.set_item("rpm_min", m.rpm_range.0)?;
+        d.set_item("rpm_max", m.rpm_range.1)?;
+        d.set_item("wind_est_rms", m.wind_est_rms)?;
+        d.set_item("compute_median", m.compute_median)?;
+        d.set_item("compute_max", m.compute_max)?;
+        d.set_item("controller_errors", self.inner.controller_errors)?;
+        d.set_item("fallbacks", self.inner.fallbacks)?;
+        d.set_item("diverged", self.inner.diverged)?;
+        Ok(d)
+    }
+
+    /// True if the run stopped early (non-finite state or 10 km away).
+    #[getter]
+    fn diverged(&self) -> bool {
+        self.inner.diverged
+    }
+
+    /// Every array (same objects as the attributes) plus `controller` and `metrics`.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("controller", &self.controller)?;
+        for (k, v) in self.arrays(py) {
+            d.set_item(k, v)?;
+        }
+        d.set_item("metrics", self.metrics(py)?)?;
+        Ok(d)
+    }
+
+    /// Save every array to a `.npz` file (numpy.savez); `wind_est` is left out when
+    /// None, scalar metrics are stored as `metric_<name>` (None ones left out).
+    fn save_npz(&self, py: Python<'_>, path: &Bound<'_, PyAny>) -> PyResult<()> {
+        let kw = PyDict::new(py);
+        for (k, v) in self.arrays(py) {
+            if let Some(v) = v {
+                kw.set_item(k, v)?;
+            }
+        }
+        for (k, v) in self.metrics(py)?.iter() {
+            if v.is_none() {
+                continue;
+            }
+            let k: String = k.extract()?;
+            if !matches!(k.as_str(), "mse") {
+                kw.set_item(format!("metric_{k}"), v)?;
+            }
+        }
+        kw.set_item("controller", &self.controller)?;
+        py.import("numpy")?
+            .call_method("savez", (path,), Some(&kw))?;
+        Ok(())
+    }
+
+    /// Save the log as CSV, one row per control step: t, x0..x11, xref0..xref11,
+    /// u1..u4 (N), rpm1..rpm4, wind_x..wind_z (N), [west_x..west_z (N)], saturated,
+    /// compute_time (s).
+    fn save_csv(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        let text = py.detach(|| self.csv_text());
+        std::fs::File::create(&path)
+            .and_then(|mut f| f.write_all(text.as_bytes()))
+            .map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display())))
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.log.t.len()
+    }
+
+    fn __repr__(&self) -> String {
+        let m = self.inner.metrics.mse;
+        format!(
+            "SimResult(controller='{}', steps={}, mse=[{:.4e}, {:.4e}, {:.4e}], diverged={})",
+            self.controller,
+            self.inner.log.t.len(),
+            m[0],
+            m[1],
+            m[2],
+            if self.inner.diverged { "True" } else { "False" }
+        )
+    }
+}
+
+impl PySimResult {
+    fn csv_text(&self) -> String {
+        let log = &self.inner.log;
+        let mut s = String::with_capacity(log.t.len() * 600 + 400);
+        let mut head: Vec<String> = vec!["t".into()];
+        head.extend((0..NX).map(|i| format!("x{i}")));
+        head.extend((0..NX).map(|i| format!("xref{i}")));
+        head.extend((1..=4).map(|i| format!("u{i}")));
+        head.extend((1..=4).map(|i| format!("rpm{i}")));
+        head.extend(["wind_x", "wind_y", "wind_z"].map(String::from));
+        if log.wind_est.is_some() {
+            head.extend(["west_x", "west_y", "west_z"].map(String::from));
+        }
+        head.extend(["saturated", "compute_time"].map(String::from));
+        s.push_str(&head.join(","));
+        s.push('\n');
+        for k in 0..log.t.len() {
+            let _ = write!(s, "{:e}", log.t[k]);
+            let mut push = |v: &[f64]| {
+                for x in v {
+                    let _ = write!(s, ",{x:e}");
+                }
+            };
+            push(log.x[k].as_slice());
+            push(log.x_ref[k].as_slice());
+            push(log.u[k].as_slice());
+            push(log.rpm[k].as_slice());
+            push(log.wind[k].as_slice());
+            if let Some(w) = &log.wind_est {
+                push(w[k].as_slice());
+            }
+            let _ = writeln!(
+                s,
+                ",{},{:e}",
+                u8::from(log.saturated[k]),
+                log.compute_time[k]
+            );
+        }
+        s
+    }
+}
+
+/// Run `controller` on scenario S1 (or a variant of it) and return the log.
+///
+/// See the `.pyi` stub for the options. The whole run happens with the GIL released.
+#[pyfunction]
+#[pyo3(signature = (controller, duration=100.0, wind="sine", seed=0, control_rate=50.0, **options))]
+pub fn simulate(
+    py: Python<'_>,
+    controller: &str,
+    duration: f64,
+    wind: &str,
+    seed: i128,
+    control_rate: f64,
+    options: Option<&Bound<'_, PyDict>>,
+) -> PyResult<PySimResult> {
+    let spec = make_spec(controller, duration, wind, seed, control_rate, options)?;
+    let r = py.detach(|| run(&spec)).map_err(factory_error)?;
+    Ok(PySimResult::new(py, &spec.controller, r))
+}
+
+/// Re-raise `e` with `ctx` in front of its message, keeping its type.
+fn with_context(py: Python<'_>, e: PyErr, ctx: &str) -> PyErr {
+    let msg = format!("{ctx}: {}", e.value(py));
+    match e.get_type(py).call1((msg,)) {
+        Ok(v) => PyErr::from_value(v),
+        Err(_) => e,
+    }
+}
+
+fn spec_from_config(item: &Bound<'_, PyAny>) -> PyResult<RunSpec> {
+    let d = item
+        .cast::<PyDict>()
+        .map_err(|_| value_error("must be a dict of simulate() keyword arguments"))?
+        .copy()?;
+    let take = |k: &str| -> PyResult<Option<Bound<'_, PyAny>>> {
+        let v = d.get_item(k)?;
+        if v.is_some() {
+            d.del_item(k)?;
+        }
+        Ok(v)
+    };
+    let controller: String = match take("controller")? {
+        Some(v) => v
+            .extract()
+            .map_err(|_| value_error("`controller` must be a str"))?,
+        None => return Err(value_error("missing key 'controller'")),
+    };
+    let duration = match take("duration")? {
+        Some(v) => float_arg("duration", &v)?,
+        None => 100.0,
+    };
+    let wind: String = match take("wind")? {
+        Some(v) => v
+            .extract()
+            .map_err(|_| value_error("`wind` must be a str"))?,
+        None => "sine".into(),
+    };
+    let seed: i128 = match take("seed")? {
+        Some(v) => v
+            .extract()
+            .map_err(|_| value_error("`seed` must be an integer"))?,
+        None => 0,
+    };
+    let control_rate = match take("control_rate")? {
+        Some(v) => float_arg("control_rate", &v)?,
+        None => 50.0,
+    };
+    make_spec(&controller, duration, &wind, seed, control_rate, Some(&d))
+}
+
+/// Run many configurations (dicts of `simulate` keyword arguments, including
+/// `controller`) in parallel on `workers` threads (default: one per core), GIL
+/// released. Results are in order and identical to one-by-one `simulate` calls
+/// (except the measured compute times).
+#[pyfunction]
+#[pyo3(signature = (configs, workers=None))]
+pub fn simulate_many(
+    py: Python<'_>,
+    configs: &Bound<'_, PyAny>,
+    workers: Option<i64>,
+) -> PyResult<Vec<PySimResult>> {
+    let mut specs = Vec::new();
+    for (i, item) in configs
+        .try_iter()
+        .map_err(|_| value_error("`configs` must be a list of dicts"))?
+        .enumerate()
+    {
+        let spec =
+            spec_from_config(&item?).map_err(|e| with_context(py, e, &format!("configs[{i}]")))?;
+        specs.push(spec);
+    }
+    let workers = match workers {
+        None => None,
+        Some(w) if w >= 1 => Some(w as usize),
+        Some(w) => return Err(value_error(format!("`workers` must be >= 1, got {w}"))),
+    };
+    let results = py.detach(|| {
+        let work = || specs.par_iter().map(run).collect::<Vec<_>>();
+        match workers {
+            None => Ok(work()),
+            Some(n) => rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map(|pool| pool.install(work)),
+        }
+    });
+    let results = results
+        .map_err(|e| PyRuntimeError::new_err(format!("cannot start worker threads: {e}")))?;
+    let mut out = Vec::with_capacity(results.len());
+    for (i, (r, spec)) in results.into_iter().zip(&specs).enumerate() {
+        let r = r.map_err(|e| with_context(py, factory_error(e), &format!("configs[{i}]")))?;
+        out.push(PySimResult::new(py, &spec.controller, r));
+    }
+    Ok(out)
+}
