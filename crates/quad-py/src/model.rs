@@ -66,7 +66,10 @@ pub fn rk4_step<'py>(
 /// The report's figure-8 (eq. 3.1-3.3, ramp applied as a factor) at time `t` (s, >= 0):
 /// `(pos (3,) m, vel (3,) m/s, acc (3,) m/s^2)`.
 #[pyfunction]
-#[pyo3(signature = (t, amplitude=20.0, omega=2.0*std::f64::consts::PI/20.0, tau=10.0))]
+#[pyo3(
+    signature = (t, amplitude=20.0, omega=std::f64::consts::PI/10.0, tau=10.0),
+    text_signature = "(t, amplitude=20.0, omega=0.3141592653589793, tau=10.0)"
+)]
 #[allow(clippy::type_complexity)]
 pub fn figure8<'py>(
     py: Python<'py>,

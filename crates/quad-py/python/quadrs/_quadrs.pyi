@@ -6,17 +6,32 @@ from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple,
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from typing_extensions import final
 
 __version__: str
+__all__ = [
+    "Params",
+    "SimResult",
+    "__version__",
+    "available_controllers",
+    "discretize",
+    "dynamics",
+    "figure8",
+    "linearize_hover",
+    "rk4_step",
+    "simulate",
+    "simulate_many",
+]
 
 _F64 = NDArray[np.float64]
 _Wind = Literal["none", "sine", "band", "noise"]
 
+@final
 class Params:
     """Physical parameters (SI), defaults = report Table 3.1; setters validate."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         *,
         mass: Optional[float] = None,
         arm: Optional[float] = None,
@@ -27,7 +42,7 @@ class Params:
         km: Optional[float] = None,
         drag: Optional[float] = None,
         g: Optional[float] = None,
-    ) -> None: ...
+    ) -> "Params": ...
     @property
     def mass(self) -> float:
         """Mass (kg)."""
@@ -77,8 +92,9 @@ class Params:
     def hover_thrust(self) -> float:
         """Per-rotor thrust at hover, m g / 4 (N)."""
     def to_dict(self) -> Dict[str, float]: ...
-    def __eq__(self, other: object) -> bool: ...
+    def __eq__(self, other: object, /) -> bool: ...
 
+@final
 class SimResult:
     """Log of a closed-loop run, one row per control step."""
 
