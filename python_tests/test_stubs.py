@@ -108,11 +108,26 @@ def test_class_members_match():
                 assert hasattr(cls, n), (cname, n)
 
 
-def test_params_constructor_signature_matches():
+def test_constructor_signatures_match():
     _, _, classes = _stub_top_level()
-    new = next(i for i in classes["Params"].body if isinstance(i, ast.FunctionDef) and i.name == "__new__")
-    stub = [p for p in _stub_params(new) if p[0] != "cls"]
-    assert stub == _runtime_params(_quadrs.Params)
+    for cname, node in classes.items():
+        new = [i for i in node.body if isinstance(i, ast.FunctionDef) and i.name == "__new__"]
+        if not new:
+            continue  # not constructible from Python (SimResult)
+        stub = [p for p in _stub_params(new[0]) if p[0] != "cls"]
+        assert stub == _runtime_params(getattr(_quadrs, cname)), cname
+
+
+def test_method_signatures_match():
+    _, _, classes = _stub_top_level()
+    for cname, node in classes.items():
+        cls = getattr(_quadrs, cname)
+        for item in node.body:
+            if (isinstance(item, ast.FunctionDef) and not item.name.startswith("_")
+                    and not item.decorator_list):
+                stub = [p for p in _stub_params(item) if p[0] != "self"]
+                runtime = [p for p in _runtime_params(getattr(cls, item.name)) if p[0] != "self"]
+                assert stub == runtime, (cname, item.name)
 
 
 def test_setters_in_stub_are_writable_at_runtime():
@@ -127,10 +142,12 @@ def test_setters_in_stub_are_writable_at_runtime():
             item.name for item in node.body if isinstance(item, ast.FunctionDef)
             and any(ast.unparse(d) == "property" for d in item.decorator_list)
         }
-        if cname == "Params":
-            obj = cls()
-        else:
+        if cname == "SimResult":
             obj = quadrs.simulate("open_loop", duration=0.1)
+        elif cname == "Mpc":
+            obj = cls(horizon=3)
+        else:
+            obj = cls()
         for name in props:
             value = getattr(obj, name)
             if name in setters:

@@ -6,9 +6,15 @@
 //! options are parsed out of Python beforehand, so controllers can be built with the
 //! GIL released and on rayon worker threads.
 
+use nalgebra::Vector3;
+use quad_ctrl::andi::{Andi, AndiSettings};
+use quad_ctrl::estimation::MeasurementSet;
+use quad_ctrl::lqr::{Lqr, LqrSettings};
+use quad_ctrl::mpc::{Mpc, MpcSettings};
+use quad_ctrl::ndi::{Ndi, NdiSettings};
 use quad_ctrl::scenario::Scenario;
 use quad_ctrl::{Controller, CtrlError, Observation};
-use quad_dyn::Input;
+use quad_dyn::{Input, Quadrotor, RotorLimits, NU, NX};
 use std::collections::BTreeMap;
 use std::fmt;
 
@@ -17,7 +23,7 @@ pub const CONTROLLERS: [&str; 5] = ["lqr", "ndi", "andi", "mpc", "open_loop"];
 
 /// The names of [`CONTROLLERS`] that this build can construct (kept in step with the
 /// match in [`build_controller`]; a unit test checks both ways).
-pub const AVAILABLE: &[&str] = &["open_loop"];
+pub const AVAILABLE: &[&str] = &["lqr", "ndi", "andi", "mpc", "open_loop"];
 
 /// A controller option value, converted from Python.
 #[derive(Debug, Clone, PartialEq)]
@@ -79,6 +85,18 @@ impl Options {
                 key,
                 reason: format!("must be a finite number, got {}", other.kind()),
             }),
+        }
+    }
+
+    /// Take a float option that may also be `+inf` (e.g. a time limit); not NaN.
+    pub fn take_f64_or_inf(&mut self, key: &'static str) -> Result<Option<f64>, FactoryError> {
+        match self.map.remove(key) {
+            Some(OptValue::Float(v)) if v == f64::INFINITY => Ok(Some(v)),
+            Some(v) => {
+                self.map.insert(key.to_string(), v);
+                self.take_f64(key)
+            }
+            None => Ok(None),
         }
     }
 
@@ -216,29 +234,77 @@ impl From<CtrlError> for FactoryError {
     }
 }
 
-/// Build the controller `name` for `scenario` (its parameters, control rate and
-/// reference), configured by `options`. Every option must be used.
+/// Build the controller `name` for `scenario` (its parameters, control rate, rotor
+/// limits, reference, sensor noise and initial state), configured by `options`.
+/// Every option must be used.
 ///
 /// The controller's model is `scenario.params`; callers that study model mismatch
 /// pass a scenario whose `params` are the controller's nominal ones.
+///
+/// Options per controller (all optional; defaults are the Rust settings' defaults):
+/// * `lqr`: `q` (12), `r` (4).
+/// * `ndi`: `kp`, `kv`, `ki`, `att_kp`, `att_kd`, `att_ki` (3 each), `integral_limit`,
+///   `max_correction_speed`, `att_integral_limit`, `max_tilt`, `min_vertical_force`.
+/// * `andi`: the `ndi` options plus `measurement` ("full" | "report"),
+///   `wind_compensation` (bool).
+/// * `mpc`: `horizon`, `state_constraints`, `vz_max`, `vz_soft`, `soft_penalty`, `q` (12),
+///   `r` (4), `relative_to_reference`, `tol`, `max_iter`, `time_limit`,
+///   `iterative_refinement`.
+/// * `open_loop`: `thrust` (4 or a scalar, N).
 pub fn build_controller(
     name: &str,
     mut options: Options,
     scenario: &Scenario,
 ) -> Result<Box<dyn Controller>, FactoryError> {
     scenario.validate()?;
+    let model = Quadrotor::new(scenario.params).map_err(CtrlError::from)?;
+    let dt = scenario.control_dt();
     let ctrl: Box<dyn Controller> = match name {
-        // Wire-up point: each arm reads its options with `options.take_*`, builds the
-        // Rust controller from `scenario` and boxes it.
-        //
-        // "lqr": quad_ctrl::lqr (on main, being written) -- options q (12), r (4).
-        // "ndi": quad_ctrl::ndi (branch ndi).
-        // "andi": quad_ctrl::andi (branch ndi, needs the UKF of branch ukf).
-        // "mpc": quad_ctrl::mpc (branch mpc) -- options horizon, state_constraints.
-        "lqr" => return Err(FactoryError::NotAvailable("lqr")),
-        "ndi" => return Err(FactoryError::NotAvailable("ndi")),
-        "andi" => return Err(FactoryError::NotAvailable("andi")),
-        "mpc" => return Err(FactoryError::NotAvailable("mpc")),
+        "lqr" => {
+            let mut s = LqrSettings {
+                dt,
+                limits: scenario.limits,
+                ..LqrSettings::default()
+            };
+            if let Some(q) = options.take_vec::<NX>("q")? {
+                s.q = q;
+            }
+            if let Some(r) = options.take_vec::<NU>("r")? {
+                s.r = r;
+            }
+            Box::new(Lqr::new(model, scenario.reference, s)?)
+        }
+        "ndi" => {
+            let s = ndi_settings(&mut options, dt, scenario.limits)?;
+            Box::new(Ndi::new(model, scenario.reference, s)?)
+        }
+        "andi" => {
+            let mut s = AndiSettings {
+                ndi: ndi_settings(&mut options, dt, scenario.limits)?,
+                x0: scenario.x0,
+                ..AndiSettings::default()
+            };
+            s.ukf.dt = dt;
+            // The filter's R: the scenario's sensors when every sigma is > 0.
+            let n = scenario.sensor_noise;
+            if [n.position, n.velocity, n.angle, n.rate]
+                .iter()
+                .all(|v| *v > 0.0)
+            {
+                s.ukf.sensor_noise = n;
+            }
+            if let Some(m) = options.take_str("measurement")? {
+                s.ukf.measurement = MeasurementSet::from_name(&m)?;
+            }
+            if let Some(w) = options.take_bool("wind_compensation")? {
+                s.wind_compensation = w;
+            }
+            Box::new(Andi::new(model, scenario.reference, s)?)
+        }
+        "mpc" => {
+            let s = mpc_settings(&mut options, dt, scenario.limits)?;
+            Box::new(Mpc::new(model, scenario.reference, s)?)
+        }
         "open_loop" => {
             let thrust = options.take_vec::<4>("thrust")?;
             Box::new(OpenLoop::new(scenario, thrust)?)
@@ -247,6 +313,107 @@ pub fn build_controller(
     };
     options.finish(name)?;
     Ok(ctrl)
+}
+
+/// NDI settings at control period `dt` (s) with the NDI options applied.
+pub fn ndi_settings(
+    o: &mut Options,
+    dt: f64,
+    limits: RotorLimits,
+) -> Result<NdiSettings, FactoryError> {
+    let mut s = NdiSettings {
+        dt,
+        limits,
+        ..NdiSettings::default()
+    };
+    let v3 = |a: [f64; 3]| Vector3::from(a);
+    if let Some(v) = o.take_vec::<3>("kp")? {
+        s.kp = v3(v);
+    }
+    if let Some(v) = o.take_vec::<3>("kv")? {
+        s.kv = v3(v);
+    }
+    if let Some(v) = o.take_vec::<3>("ki")? {
+        s.ki = v3(v);
+    }
+    if let Some(v) = o.take_vec::<3>("att_kp")? {
+        s.att_kp = v3(v);
+    }
+    if let Some(v) = o.take_vec::<3>("att_kd")? {
+        s.att_kd = v3(v);
+    }
+    if let Some(v) = o.take_vec::<3>("att_ki")? {
+        s.att_ki = v3(v);
+    }
+    if let Some(v) = o.take_f64("integral_limit")? {
+        s.integral_limit = v;
+    }
+    if let Some(v) = o.take_f64("max_correction_speed")? {
+        s.max_correction_speed = v;
+    }
+    if let Some(v) = o.take_f64("att_integral_limit")? {
+        s.att_integral_limit = v;
+    }
+    if let Some(v) = o.take_f64("max_tilt")? {
+        s.max_tilt = v;
+    }
+    if let Some(v) = o.take_f64("min_vertical_force")? {
+        s.min_vertical_force = v;
+    }
+    Ok(s)
+}
+
+/// MPC settings for `scenario` with the MPC options applied.
+pub fn mpc_settings(
+    o: &mut Options,
+    dt: f64,
+    limits: RotorLimits,
+) -> Result<MpcSettings, FactoryError> {
+    let mut s = MpcSettings {
+        dt,
+        limits,
+        ..MpcSettings::default()
+    };
+    if let Some(v) = o.take_usize("horizon")? {
+        s.horizon = v;
+    }
+    if let Some(v) = o.take_bool("state_constraints")? {
+        s.state_constraints = v;
+    }
+    if let Some(v) = o.take_f64("vz_max")? {
+        s.vz_max = v;
+    }
+    if let Some(v) = o.take_bool("vz_soft")? {
+        s.vz_soft = v;
+    }
+    if let Some(v) = o.take_f64("soft_penalty")? {
+        s.soft_penalty = v;
+    }
+    if let Some(v) = o.take_vec::<NX>("q")? {
+        s.q = v;
+    }
+    if let Some(v) = o.take_vec::<NU>("r")? {
+        s.r = v;
+    }
+    if let Some(v) = o.take_bool("relative_to_reference")? {
+        s.relative_to_reference = v;
+    }
+    if let Some(v) = o.take_f64("tol")? {
+        s.tol = v;
+    }
+    if let Some(v) = o.take_usize("max_iter")? {
+        s.max_iter = u32::try_from(v).map_err(|_| FactoryError::BadOption {
+            key: "max_iter",
+            reason: "is too large".into(),
+        })?;
+    }
+    if let Some(v) = o.take_f64_or_inf("time_limit")? {
+        s.time_limit = v;
+    }
+    if let Some(v) = o.take_bool("iterative_refinement")? {
+        s.iterative_refinement = v;
+    }
+    Ok(s)
 }
 
 /// Open-loop baseline: holds constant rotor thrusts (default: hover, `m g / 4` each).
@@ -296,14 +463,10 @@ mod tests {
         let s = Scenario::s1();
         let e = build_controller("pid", Options::new(), &s).err().unwrap();
         assert!(e.to_string().contains("unknown controller 'pid'"));
-        for n in ["lqr", "ndi", "andi", "mpc"] {
-            if let Err(FactoryError::NotAvailable(_)) = build_controller(n, Options::new(), &s) {
-                assert_eq!(
-                    FactoryError::NotAvailable(n).to_string(),
-                    format!("controller '{n}' is not available")
-                );
-            }
-        }
+        assert_eq!(
+            FactoryError::NotAvailable("mpc").to_string(),
+            "controller 'mpc' is not available"
+        );
     }
 
     #[test]
@@ -329,6 +492,32 @@ mod tests {
             e.to_string(),
             "unknown option(s) for controller 'open_loop': horizn"
         );
+    }
+
+    #[test]
+    fn options_reach_the_settings() {
+        let s = Scenario::s1();
+        let mut o = Options::new();
+        o.insert("horizon", OptValue::Int(7));
+        o.insert("state_constraints", OptValue::Bool(false));
+        o.insert("time_limit", OptValue::Float(f64::INFINITY));
+        o.insert("r", OptValue::Float(2e-3));
+        let m = mpc_settings(&mut o, s.control_dt(), s.limits).unwrap();
+        assert_eq!(m.horizon, 7);
+        assert!(!m.state_constraints);
+        assert_eq!(m.r, [2e-3; 4]);
+        assert!(o.finish("mpc").is_ok());
+        let mut o = Options::new();
+        o.insert("horizon", OptValue::Int(0));
+        let e = build_controller("mpc", o, &s).err().unwrap();
+        assert!(e.to_string().contains("horizon"), "{e}");
+        let mut o = Options::new();
+        o.insert("measurement", OptValue::Str("gps".into()));
+        let e = build_controller("andi", o, &s).err().unwrap();
+        assert!(e.to_string().contains("measurement"), "{e}");
+        let mut o = Options::new();
+        o.insert("kp", OptValue::Floats(vec![1.0, -1.0, 1.0]));
+        assert!(build_controller("ndi", o, &s).is_err());
     }
 
     #[test]

@@ -5,6 +5,7 @@
 //! Rust-error -> Python-exception mapping, [`factory`] the only place where controller
 //! names become controllers; [`model`], [`params`] and [`sim`] are thin wrappers.
 
+pub mod controllers;
 pub mod convert;
 pub mod errors;
 pub mod factory;
@@ -28,6 +29,12 @@ fn _quadrs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(available_controllers, m)?)?;
+    m.add_class::<controllers::PyLqr>()?;
+    m.add_class::<controllers::PyNdi>()?;
+    m.add_class::<controllers::PyAndi>()?;
+    m.add_class::<controllers::PyMpc>()?;
+    m.add_class::<controllers::PyWindUkf>()?;
+    m.add_function(wrap_pyfunction!(controllers::observability_rank, m)?)?;
     Ok(())
 }
 

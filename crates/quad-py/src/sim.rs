@@ -99,14 +99,47 @@ fn sensor_noise(v: &Bound<'_, PyAny>) -> PyResult<SensorNoise> {
             "velocity" => n.velocity = x,
             "angle" => n.angle = x,
             "rate" => n.rate = x,
-            _ => return Err(value_error(format!(
+            _ => {
+                return Err(value_error(format!(
                 "`sensor_noise` has unknown key '{k}' (expected position, velocity, angle, rate)"
-            ))),
+            )))
+            }
         }
     }
     n.validate()
         .map_err(|_| value_error("`sensor_noise`: every sigma must be finite and >= 0"))?;
     Ok(n)
+}
+
+/// `"figure8"` (the report's, default) or a hover point `(x, y, z)` (m).
+pub fn reference_arg(v: &Bound<'_, PyAny>) -> PyResult<AnyReference> {
+    if let Ok(name) = v.extract::<String>() {
+        if name == "figure8" {
+            Ok(AnyReference::default())
+        } else {
+            Err(value_error(format!(
+                "unknown reference '{name}': expected 'figure8' or a hover point (x, y, z)"
+            )))
+        }
+    } else {
+        let p = vector::<3>("reference", v)?;
+        Ok(AnyReference::Hover(
+            Hover::new(p, 0.0).map_err(crate::errors::dyn_error)?,
+        ))
+    }
+}
+
+/// Convert a dict of keyword arguments into controller [`Options`].
+pub fn options_from_dict(d: Option<&Bound<'_, PyDict>>) -> PyResult<Options> {
+    let mut o = Options::new();
+    if let Some(d) = d {
+        for (k, v) in d.iter() {
+            let key: String = k.extract()?;
+            let val = opt_value(&key, &v)?;
+            o.insert(key, val);
+        }
+    }
+    Ok(o)
 }
 
 fn params_arg(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Params> {
@@ -159,20 +192,7 @@ pub fn make_spec(
                 "x0" => s.x0 = vector::<NX>("x0", &v)?,
                 "plant_dt" => s.plant_dt = positive("plant_dt", float_arg("plant_dt", &v)?)?,
                 "sensor_noise" => s.sensor_noise = sensor_noise(&v)?,
-                "reference" => {
-                    s.reference = if let Ok(name) = v.extract::<String>() {
-                        if name == "figure8" {
-                            AnyReference::default()
-                        } else {
-                            return Err(value_error(format!(
-                                "unknown reference '{name}': expected 'figure8' or a hover point (x, y, z)"
-                            )));
-                        }
-                    } else {
-                        let p = vector::<3>("reference", &v)?;
-                        AnyReference::Hover(Hover::new(p, 0.0).map_err(crate::errors::dyn_error)?)
-                    }
-                }
+                "reference" => s.reference = reference_arg(&v)?,
                 "noise_sigma" => {
                     let x = float_arg("noise_sigma", &v)?;
                     if !(x.is_finite() && x >= 0.0) {

@@ -10,14 +10,20 @@ from typing_extensions import final
 
 __version__: str
 __all__ = [
+    "Andi",
+    "Lqr",
+    "Mpc",
+    "Ndi",
     "Params",
     "SimResult",
+    "WindUkf",
     "__version__",
     "available_controllers",
     "discretize",
     "dynamics",
     "figure8",
     "linearize_hover",
+    "observability_rank",
     "rk4_step",
     "simulate",
     "simulate_many",
@@ -192,3 +198,122 @@ def simulate_many(
 
 def available_controllers() -> List[str]:
     """Controller names this build can run."""
+
+def observability_rank(
+    measurement: Literal["report", "full"], params: Optional[Params] = None
+) -> int:
+    """Observability rank (of 15) of the wind-augmented hover model for a measurement set."""
+
+_Reference = Union[Literal["figure8"], Sequence[float], None]
+
+@final
+class Lqr:
+    """Discrete LQR with saturation (report weights by default)."""
+
+    def __new__(
+        cls,
+        dt: float = 0.02,
+        reference: _Reference = "figure8",
+        params: Optional[Params] = None,
+        q: Optional[ArrayLike] = None,
+        r: Optional[ArrayLike] = None,
+    ) -> "Lqr": ...
+    def control(self, x: ArrayLike, t: float) -> _F64:
+        """Rotor thrusts (4,) N for the true state x (12,) at t (s)."""
+    @property
+    def gain(self) -> _F64:
+        """K (4, 12)."""
+    @property
+    def cost_to_go(self) -> _F64:
+        """DARE solution P (12, 12)."""
+    def reset(self) -> None: ...
+
+@final
+class Ndi:
+    """Nonlinear dynamic inversion (report ch. 5) on the true state."""
+
+    def __new__(
+        cls,
+        dt: float = 0.02,
+        reference: _Reference = "figure8",
+        params: Optional[Params] = None,
+        **gains: Any,
+    ) -> "Ndi": ...
+    def control(self, x: ArrayLike, t: float) -> _F64:
+        """Rotor thrusts (4,) N for the true state x (12,) at t (s)."""
+    def reset(self) -> None: ...
+
+@final
+class Andi:
+    """Adaptive NDI: NDI on the wind UKF's estimates with wind compensation."""
+
+    def __new__(
+        cls,
+        dt: float = 0.02,
+        reference: _Reference = "figure8",
+        params: Optional[Params] = None,
+        measurement: Literal["full", "report"] = "full",
+        wind_compensation: bool = True,
+        **gains: Any,
+    ) -> "Andi": ...
+    def control(self, y: ArrayLike, t: float, last_input: Optional[ArrayLike] = None) -> _F64:
+        """Rotor thrusts (4,) N from the measurement y (12,) at t (s)."""
+    @property
+    def wind_estimate(self) -> _F64:
+        """Estimated wind force (3,) N."""
+    @property
+    def state_estimate(self) -> _F64:
+        """Estimated state (12,)."""
+    def reset(self) -> None: ...
+
+@final
+class Mpc:
+    """Constrained linear MPC on Clarabel, QP built once, updated in place."""
+
+    def __new__(
+        cls,
+        horizon: int = 50,
+        dt: float = 0.02,
+        state_constraints: bool = True,
+        reference: _Reference = "figure8",
+        params: Optional[Params] = None,
+        **options: Any,
+    ) -> "Mpc": ...
+    def control(self, x: ArrayLike, t: float) -> _F64:
+        """Rotor thrusts (4,) N for the true state x (12,) at t (s); GIL released."""
+    @property
+    def last_solve_time(self) -> float:
+        """Wall time of the last QP solve (s)."""
+    @property
+    def last_status(self) -> str:
+        """not_run | solved | fallback_shifted | fallback_lqr."""
+    @property
+    def status_counts(self) -> Dict[str, int]: ...
+    @property
+    def horizon(self) -> int: ...
+    def reset(self) -> None: ...
+
+@final
+class WindUkf:
+    """15-state UKF: quadrotor state plus wind force (report eq. 6.17)."""
+
+    def __new__(
+        cls,
+        dt: float = 0.02,
+        measurement: Literal["full", "report"] = "full",
+        params: Optional[Params] = None,
+        x0: Optional[ArrayLike] = None,
+    ) -> "WindUkf": ...
+    def predict(self, u: ArrayLike, dt: Optional[float] = None) -> None:
+        """Propagate with thrusts u (4,) N over dt (s, default the filter period)."""
+    def update(self, y: ArrayLike) -> None:
+        """Correct with the measurement y (12,)."""
+    @property
+    def state(self) -> _F64:
+        """(15,) state then wind force (N)."""
+    @property
+    def covariance(self) -> _F64:
+        """(15, 15)."""
+    @property
+    def wind(self) -> _F64:
+        """(3,) N."""
