@@ -416,3 +416,82 @@ pub fn observability_rank(
     })?;
     Ok(estimation::observability_rank(&m, set))
 }
+
+/// Result of `quadrs.ultimate_bound`: one entry per sigma.
+#[pyclass(name = "BoundResult", module = "quadrs._quadrs", frozen)]
+pub struct PyBoundResult {
+    /// Noise standard deviations (N), (k,).
+    #[pyo3(get)]
+    sigma: Py<PyArray1<f64>>,
+    /// Supremum of V = e^T P e after the transient (the report's ultimate bound), (k,).
+    #[pyo3(get)]
+    bound: Py<PyArray1<f64>>,
+    /// Mean of V after the transient, (k,).
+    #[pyo3(get)]
+    mean_v: Py<PyArray1<f64>>,
+    /// Linear-theory prediction trace(P S) of the mean, (k,).
+    #[pyo3(get)]
+    predicted: Py<PyArray1<f64>>,
+    /// Lyapunov matrix P (12, 12) of the sampled closed loop with Q = I.
+    #[pyo3(get)]
+    p: Py<PyArray2<f64>>,
+    /// Sampled closed-loop state matrix A_cl (12, 12).
+    #[pyo3(get)]
+    a_cl: Py<PyArray2<f64>>,
+    /// Controller name.
+    #[pyo3(get)]
+    controller: String,
+}
+
+/// Ultimate-bound sweep (report 4.5 / 6.6): hover under white force noise of each
+/// sigma (N); V(e) = e^T P e with P from the closed-loop Lyapunov equation (Q = I).
+/// GIL released while it runs.
+#[pyfunction]
+#[pyo3(signature = (controller, sigmas, duration=60.0, seed=0, hover=None, settle=5.0))]
+pub fn ultimate_bound(
+    py: Python<'_>,
+    controller: &str,
+    sigmas: Vec<f64>,
+    duration: f64,
+    seed: i128,
+    hover: Option<&Bound<'_, PyAny>>,
+    settle: f64,
+) -> PyResult<PyBoundResult> {
+    let mut s = quad_ctrl::bound::BoundSettings {
+        duration: positive("duration", duration)?,
+        settle: finite("settle", settle)?,
+        seed: u64::try_from(seed).map_err(|_| {
+            value_error(format!(
+                "`seed` must be an integer in [0, 2^64), got {seed}"
+            ))
+        })?,
+        ..Default::default()
+    };
+    if let Some(h) = hover.filter(|h| !h.is_none()) {
+        s.hover = vector::<3>("hover", h)?;
+    }
+    if !sigmas.iter().all(|v| v.is_finite() && *v >= 0.0) || sigmas.is_empty() {
+        return Err(value_error(
+            "`sigmas` must be a non-empty sequence of finite values >= 0 (N)",
+        ));
+    }
+    let name = controller.to_string();
+    let r = py
+        .detach(|| quad_ctrl::bound::ultimate_bound(&name, &sigmas, &s))
+        .map_err(|e| match e {
+            quad_ctrl::CtrlError::InvalidSetting {
+                name: "controller",
+                reason,
+            } => value_error(format!("controller '{controller}': {reason}")),
+            other => crate::errors::ctrl_error(other),
+        })?;
+    Ok(PyBoundResult {
+        sigma: crate::convert::slice_to_py(py, &r.sigma).unbind(),
+        bound: crate::convert::slice_to_py(py, &r.bound).unbind(),
+        mean_v: crate::convert::slice_to_py(py, &r.mean_v).unbind(),
+        predicted: crate::convert::slice_to_py(py, &r.predicted).unbind(),
+        p: mat_to_py(py, &r.p).unbind(),
+        a_cl: mat_to_py(py, &r.a_cl).unbind(),
+        controller: name,
+    })
+}

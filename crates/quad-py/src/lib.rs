@@ -35,6 +35,8 @@ fn _quadrs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controllers::PyMpc>()?;
     m.add_class::<controllers::PyWindUkf>()?;
     m.add_function(wrap_pyfunction!(controllers::observability_rank, m)?)?;
+    m.add_class::<controllers::PyBoundResult>()?;
+    m.add_function(wrap_pyfunction!(controllers::ultimate_bound, m)?)?;
     Ok(())
 }
 

@@ -8,6 +8,15 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use quad_dyn::{Figure8, Input, Quadrotor, Reference, State, NU, NX};
 
+/// A pair of matrices returned to Python, e.g. `(A, B)`.
+type MatPair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+/// Three vectors returned to Python, e.g. `(pos, vel, acc)`.
+type Vec3Triple<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
 fn model(params: Option<PyRef<'_, PyParams>>) -> PyResult<Quadrotor> {
     Quadrotor::new(PyParams::or_default(params)).py()
 }
@@ -70,18 +79,13 @@ pub fn rk4_step<'py>(
     signature = (t, amplitude=20.0, omega=std::f64::consts::PI/10.0, tau=10.0),
     text_signature = "(t, amplitude=20.0, omega=0.3141592653589793, tau=10.0)"
 )]
-#[allow(clippy::type_complexity)]
 pub fn figure8<'py>(
     py: Python<'py>,
     t: f64,
     amplitude: f64,
     omega: f64,
     tau: f64,
-) -> PyResult<(
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<f64>>,
-)> {
+) -> PyResult<Vec3Triple<'py>> {
     let t = finite("t", t)?;
     if t < 0.0 {
         return Err(value_error(format!("`t` must be >= 0, got {t}")));
@@ -102,7 +106,7 @@ pub fn linearize_hover<'py>(
     py: Python<'py>,
     params: Option<PyRef<'py, PyParams>>,
     yaw: f64,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+) -> PyResult<MatPair<'py>> {
     let m = model(params)?;
     let yaw = finite("yaw", yaw)?;
     let (a, b) = quad_dyn::linearize_hover(&m, yaw);
@@ -119,7 +123,7 @@ pub fn discretize_py<'py>(
     A: &Bound<'py, PyAny>,
     B: &Bound<'py, PyAny>,
     dt: f64,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+) -> PyResult<MatPair<'py>> {
     let a = matrix::<NX, NX>("A", A)?;
     let b = matrix::<NX, NU>("B", B)?;
     let dt = positive("dt", dt)?;

@@ -162,6 +162,7 @@ impl PyParams {
     }
 
     /// The fields as a dict (SI units).
+    #[allow(clippy::wrong_self_convention)] // Python name; pyo3 methods take &self
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         for (k, v) in FIELDS.iter().zip(self.values()) {

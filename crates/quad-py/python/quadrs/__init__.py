@@ -16,6 +16,7 @@ argument.
 
 from ._quadrs import (
     Andi,
+    BoundResult,
     Lqr,
     Mpc,
     Ndi,
@@ -32,10 +33,12 @@ from ._quadrs import (
     rk4_step,
     simulate,
     simulate_many,
+    ultimate_bound,
 )
 
 __all__ = [
     "Andi",
+    "BoundResult",
     "Lqr",
     "Mpc",
     "Ndi",
@@ -52,4 +55,5 @@ __all__ = [
     "rk4_step",
     "simulate",
     "simulate_many",
+    "ultimate_bound",
 ]

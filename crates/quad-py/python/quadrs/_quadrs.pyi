@@ -11,6 +11,7 @@ from typing_extensions import final
 __version__: str
 __all__ = [
     "Andi",
+    "BoundResult",
     "Lqr",
     "Mpc",
     "Ndi",
@@ -27,6 +28,7 @@ __all__ = [
     "rk4_step",
     "simulate",
     "simulate_many",
+    "ultimate_bound",
 ]
 
 _F64 = NDArray[np.float64]
@@ -317,3 +319,38 @@ class WindUkf:
     @property
     def wind(self) -> _F64:
         """(3,) N."""
+
+@final
+class BoundResult:
+    """Ultimate-bound sweep result, one entry per sigma."""
+
+    @property
+    def sigma(self) -> _F64:
+        """(k,) noise sigma (N)."""
+    @property
+    def bound(self) -> _F64:
+        """(k,) supremum of V after the transient."""
+    @property
+    def mean_v(self) -> _F64:
+        """(k,) mean of V after the transient."""
+    @property
+    def predicted(self) -> _F64:
+        """(k,) linear-theory trace(P S)."""
+    @property
+    def p(self) -> _F64:
+        """(12, 12) Lyapunov matrix."""
+    @property
+    def a_cl(self) -> _F64:
+        """(12, 12) sampled closed-loop matrix."""
+    @property
+    def controller(self) -> str: ...
+
+def ultimate_bound(
+    controller: str,
+    sigmas: Sequence[float],
+    duration: float = 60.0,
+    seed: int = 0,
+    hover: Optional[ArrayLike] = None,
+    settle: float = 5.0,
+) -> BoundResult:
+    """Ultimate-bound sweep over sigmas (N); GIL released."""
