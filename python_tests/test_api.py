@@ -119,11 +119,21 @@ def test_value_errors_name_the_argument(call, name):
         call()
 
 
-def test_gimbal_lock_is_an_error_not_nan():
-    x = np.zeros(12)
-    x[7] = math.pi / 2
-    with pytest.raises(ValueError, match="`x`"):
-        quadrs.dynamics(x, U0)
+def test_near_gimbal_lock_never_returns_nan():
+    """The Euler-angle model is singular at pitch = +-pi/2: the bindings return finite
+    numbers or raise ValueError naming `x`, never NaN/inf."""
+    for theta in (math.pi / 2, -math.pi / 2, math.pi / 2 - 1e-12, math.nextafter(math.pi / 2, 0)):
+        for rates in ((0, 0, 0), (0.3, -0.2, 0.5), (1e3, 1e3, 1e3)):
+            x = np.zeros(12)
+            x[7] = theta
+            x[9:12] = rates
+            for f in (lambda: quadrs.dynamics(x, U0), lambda: quadrs.rk4_step(x, U0, 0.01)):
+                try:
+                    out = f()
+                except ValueError as e:
+                    assert "`x`" in str(e)
+                else:
+                    assert np.all(np.isfinite(out))
 
 
 def test_array_likes_are_accepted(hover_u):

@@ -39,11 +39,13 @@ LIBDIR=$("$VPY" -c 'import sysconfig; print(sysconfig.get_config_var("LIBDIR") o
 export LD_LIBRARY_PATH="${LIBDIR}${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 cargo_log=$(mktemp)
 trap 'rm -f "$cargo_log"' EXIT
-cargo test --workspace 2>&1 | tee "$cargo_log"
+# --no-fail-fast: report every failing crate; keep going to pytest, fail at the end.
+rust_rc=0
+cargo test --workspace --no-fail-fast 2>&1 | tee "$cargo_log" || rust_rc=$?
 rust_passed=$(awk '/^test result: ok\./ { for (i = 1; i < NF; i++) if ($(i + 1) ~ /^passed/) s += $i } END { print s + 0 }' "$cargo_log")
 if [ "${rust_passed:-0}" -eq 0 ]; then
     echo "error: cargo test ran no tests" >&2
-    exit 1
+    rust_rc=1
 fi
 
 step "pytest"
@@ -51,11 +53,17 @@ step "pytest"
 # the virtualenv (python_tests/ never puts the source tree on sys.path).
 py_log=$(mktemp)
 trap 'rm -f "$cargo_log" "$py_log"' EXIT
-"$VPY" -m pytest 2>&1 | tee "$py_log"
+py_rc=0
+"$VPY" -m pytest 2>&1 | tee "$py_log" || py_rc=$?
 py_passed=$(grep -Eo '[0-9]+ passed' "$py_log" | tail -1 | grep -Eo '[0-9]+' || echo 0)
 if [ "${py_passed:-0}" -eq 0 ]; then
     echo "error: pytest ran no tests" >&2
-    exit 1
+    py_rc=1
 fi
 
+if [ "$rust_rc" -ne 0 ] || [ "$py_rc" -ne 0 ]; then
+    step "FAILED: cargo test exit $rust_rc ($rust_passed passed), pytest exit $py_rc ($py_passed passed)"
+    grep -E '^(test .* FAILED|FAILED |ERROR )' "$cargo_log" "$py_log" >&2 || true
+    exit 1
+fi
 step "done: $rust_passed Rust tests and $py_passed Python tests passed"
