@@ -28,10 +28,19 @@
 //!   [`ProcessModel`], weighted mean and covariance, plus the additive process
 //!   noise `Q` (per step).
 //! * update (eq. 6.9-6.15): re-sample from the prediction, map each point through
-//!   the [`MeasurementModel`], `S = Var(h) + R`, `T = Cov(X, h)`, `K = T S^-1` by a
-//!   Cholesky solve of `S` (no explicit inverse), `x += K (y - y_hat)`,
-//!   `P -= K S K^T` (equal to `K T^T` of eq. 6.15, but symmetric by construction),
-//!   then explicit symmetrization `P = (P + P^T) / 2`.
+//!   the [`MeasurementModel`], `S = Var(h) + R`, `T = Cov(X, h)`, `K = T S^-1`
+//!   through the Cholesky factor `S = Ls Ls^T` (no explicit inverse):
+//!   `G = Ls^-1 T^T`, `x += G^T Ls^-1 (y - y_hat)`, `P -= G^T G` (that is
+//!   `K T^T = K S K^T` of eq. 6.15, symmetric by construction), then explicit
+//!   symmetrization `P = (P + P^T) / 2` after every predict and update.
+//!
+//! # Square root and factor order
+//! The points lie along the columns of a square root `S` of `P` (`S S^T = P`): by
+//! default the lower Cholesky factor. [`Ukf::with_factor_order`] factors `P` with
+//! its variables taken in another order (then `S` is a row-permuted triangular
+//! factor). Any square root gives the same first two moments; the order decides
+//! which points differ from the centre in which variables, which a
+//! [`ProcessModel::propagate_set`] can exploit (the wind UKF does).
 //!
 //! # Covariance recovery
 //! Sampling needs the Cholesky factor of `P`. When `P` is not numerically positive
@@ -69,6 +78,14 @@ pub trait ProcessModel<const N: usize> {
     /// non-finite propagated point is rejected after.
     fn input_is_finite(&self, _u: &Self::Input) -> bool {
         true
+    }
+
+    /// Propagate a whole sigma-point set (default: [`ProcessModel::propagate`] on
+    /// every point). Override to exploit structure, e.g. points that differ from the
+    /// centre only in directions where the model is linear; the result must equal
+    /// the default to rounding.
+    fn propagate_set(&self, xs: &SigmaSet<N, N>, u: &Self::Input, dt: f64) -> SigmaSet<N, N> {
+        map_set(xs, |x| self.propagate(x, u, dt))
     }
 }
 
@@ -221,57 +238,68 @@ impl SigmaPoints {
     }
 }
 
-/// `2N + 1` points (or their images of size `K`): centre, plus and minus branches.
+/// `2N + 1` points (or their images of size `K`): centre, plus and minus branches,
+/// one point per column of `plus` and `minus`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SigmaSet<const N: usize, const K: usize> {
     /// Centre point (or its image).
     pub center: SVector<f64, K>,
-    /// Points `mu + c L e_i` (or their images).
-    pub plus: [SVector<f64, K>; N],
-    /// Points `mu - c L e_i` (or their images).
-    pub minus: [SVector<f64, K>; N],
+    /// Column `i`: the point `mu + c S e_i` (or its image).
+    pub plus: SMatrix<f64, K, N>,
+    /// Column `i`: the point `mu - c S e_i` (or its image).
+    pub minus: SMatrix<f64, K, N>,
 }
 
 impl<const N: usize, const K: usize> SigmaSet<N, K> {
-    fn zeros() -> Self {
+    /// All points zero.
+    pub fn zeros() -> Self {
         Self {
             center: SVector::zeros(),
-            plus: [SVector::zeros(); N],
-            minus: [SVector::zeros(); N],
+            plus: SMatrix::zeros(),
+            minus: SMatrix::zeros(),
         }
     }
 
     fn all_finite(&self) -> bool {
-        let f = |v: &SVector<f64, K>| v.iter().all(|x| x.is_finite());
-        f(&self.center) && self.plus.iter().all(f) && self.minus.iter().all(f)
+        self.center.iter().all(|x| x.is_finite())
+            && self.plus.iter().all(|x| x.is_finite())
+            && self.minus.iter().all(|x| x.is_finite())
     }
 
     /// Weighted mean.
     pub fn mean(&self, w: &Weights) -> SVector<f64, K> {
-        let mut s = SVector::<f64, K>::zeros();
+        let mut s = self.center * w.mean0;
         for i in 0..N {
-            s += self.plus[i];
-            s += self.minus[i];
+            s += (self.plus.column(i) + self.minus.column(i)) * w.other;
         }
-        self.center * w.mean0 + s * w.other
+        s
+    }
+
+    /// Deviations of the branches from `mean`.
+    fn deviations(&self, mean: &SVector<f64, K>) -> (SMatrix<f64, K, N>, SMatrix<f64, K, N>) {
+        let mut dp = self.plus;
+        let mut dm = self.minus;
+        for i in 0..N {
+            let mut c = dp.column_mut(i);
+            c -= mean;
+            let mut c = dm.column_mut(i);
+            c -= mean;
+        }
+        (dp, dm)
     }
 
     /// Weighted covariance about `mean`.
     pub fn covariance(&self, w: &Weights, mean: &SVector<f64, K>) -> SMatrix<f64, K, K> {
-        let mut c = SMatrix::<f64, K, K>::zeros();
+        let (dp, dm) = self.deviations(mean);
         let d0 = self.center - mean;
-        c.ger(w.cov0, &d0, &d0, 0.0);
-        for i in 0..N {
-            let dp = self.plus[i] - mean;
-            let dm = self.minus[i] - mean;
-            c.ger(w.other, &dp, &dp, 1.0);
-            c.ger(w.other, &dm, &dm, 1.0);
-        }
+        let mut c = (dp * dp.transpose() + dm * dm.transpose()) * w.other;
+        c.ger(w.cov0, &d0, &d0, 1.0);
         c
     }
 }
 
-/// Generate the sigma points of `(mu, L L^T)` with spread `c`.
+/// Generate the sigma points of `(mu, S S^T)` with spread `c`, for any square root
+/// `S` of the covariance (the Cholesky factor, or a row-permuted one).
 pub fn sigma_points<const N: usize>(
     mu: &SVector<f64, N>,
     l: &SMatrix<f64, N, N>,
@@ -281,8 +309,8 @@ pub fn sigma_points<const N: usize>(
     s.center = *mu;
     for i in 0..N {
         let d = l.column(i) * spread;
-        s.plus[i] = mu + d;
-        s.minus[i] = mu - d;
+        s.plus.set_column(i, &(mu + d));
+        s.minus.set_column(i, &(mu - d));
     }
     s
 }
@@ -305,40 +333,36 @@ pub fn unscented_transform<const N: usize, const K: usize>(
         })?
         .unpack();
     let xs = sigma_points(mu, &l, w.spread);
-    let ys = map_set(&xs, f);
+    let ys = map_set(&xs, |x| f(x));
     let ym = ys.mean(&w);
     let pyy = ys.covariance(&w, &ym);
-    let pxy = cross_covariance(&xs, &ys, &w, mu, &ym);
+    let pxy = cross_covariance(&l, &ys, &w);
     Ok((ym, pyy, pxy))
 }
 
-fn map_set<const N: usize, const K: usize>(
+/// Map every point of a set through `f`.
+pub fn map_set<const N: usize, const K: usize>(
     xs: &SigmaSet<N, N>,
-    f: impl Fn(&SVector<f64, N>) -> SVector<f64, K>,
+    mut f: impl FnMut(&SVector<f64, N>) -> SVector<f64, K>,
 ) -> SigmaSet<N, K> {
     let mut ys = SigmaSet::<N, K>::zeros();
     ys.center = f(&xs.center);
     for i in 0..N {
-        ys.plus[i] = f(&xs.plus[i]);
-        ys.minus[i] = f(&xs.minus[i]);
+        ys.plus.set_column(i, &f(&xs.plus.column(i).into_owned()));
+        ys.minus.set_column(i, &f(&xs.minus.column(i).into_owned()));
     }
     ys
 }
 
+/// `Cov(x, y)` of points `mu +- c S e_i` and their images `ys`. The centre has zero
+/// deviation and the branch deviations are `+-c S e_i`, so
+/// `T = W_i sum_i c S e_i (Y+_i - Y-_i)^T = c W_i S (Y+ - Y-)^T` (the image mean cancels).
 fn cross_covariance<const N: usize, const K: usize>(
-    xs: &SigmaSet<N, N>,
+    l: &SMatrix<f64, N, N>,
     ys: &SigmaSet<N, K>,
     w: &Weights,
-    xm: &SVector<f64, N>,
-    ym: &SVector<f64, K>,
 ) -> SMatrix<f64, N, K> {
-    let mut t = SMatrix::<f64, N, K>::zeros();
-    t.ger(w.cov0, &(xs.center - xm), &(ys.center - ym), 0.0);
-    for i in 0..N {
-        t.ger(w.other, &(xs.plus[i] - xm), &(ys.plus[i] - ym), 1.0);
-        t.ger(w.other, &(xs.minus[i] - xm), &(ys.minus[i] - ym), 1.0);
-    }
-    t
+    l * (ys.plus - ys.minus).transpose() * (w.spread * w.other)
 }
 
 /// Jitter levels (relative to `trace(P) / N`) tried before a reset.
@@ -355,6 +379,50 @@ struct Factor<const N: usize> {
     reset: bool,
 }
 
+/// Cholesky factor of `p` with the documented recovery (jitter, then `fallback`).
+fn factor_with_recovery<const N: usize>(
+    p: &SMatrix<f64, N, N>,
+    fallback: &SMatrix<f64, N, N>,
+) -> Factor<N> {
+    if let Some(c) = p.cholesky() {
+        return Factor {
+            l: c.unpack(),
+            p: *p,
+            recovered: false,
+            reset: false,
+        };
+    }
+    if p.iter().all(|v| v.is_finite()) {
+        let sym = (p + p.transpose()) * 0.5;
+        let scale = (sym.trace() / N as f64).abs().max(1e-300);
+        for eps in JITTERS {
+            let mut pj = sym;
+            for i in 0..N {
+                pj[(i, i)] += eps * scale;
+            }
+            if let Some(c) = pj.cholesky() {
+                return Factor {
+                    l: c.unpack(),
+                    p: pj,
+                    recovered: true,
+                    reset: false,
+                };
+            }
+        }
+    }
+    // The fallback is validated positive definite at construction.
+    let l = fallback
+        .cholesky()
+        .map(|c| c.unpack())
+        .unwrap_or_else(SMatrix::identity);
+    Factor {
+        l,
+        p: *fallback,
+        recovered: true,
+        reset: true,
+    }
+}
+
 /// The unscented Kalman filter over a state of size `N`.
 ///
 /// Holds the mean, the covariance, the fallback covariance and the weights.
@@ -367,6 +435,7 @@ pub struct Ukf<const N: usize> {
     fallback: Covariance<N>,
     sigma: SigmaPoints,
     weights: Weights,
+    order: Option<[usize; N]>,
     recoveries: u64,
     resets: u64,
 }
@@ -392,15 +461,36 @@ impl<const N: usize> Ukf<N> {
             fallback: p0,
             sigma,
             weights,
+            order: None,
             recoveries: 0,
             resets: 0,
         })
     }
 
+    /// Factor `P` with its variables in the order `order` (a permutation of
+    /// `0..N`): `S[order[i], j] = L[i, j]` with `L L^T = P[order, order]`. Column `j`
+    /// of `S` is then zero in the variables `order[0..j]`.
+    pub fn with_factor_order(mut self, order: [usize; N]) -> Result<Self, CtrlError> {
+        let mut seen = [false; N];
+        for &i in &order {
+            if i >= N || seen[i] {
+                return Err(CtrlError::InvalidSetting {
+                    name: "factor order",
+                    reason: "must be a permutation of 0..N",
+                });
+            }
+            seen[i] = true;
+        }
+        self.order = Some(order);
+        Ok(self)
+    }
+
     /// Restart at `x0` with covariance `p0`, which becomes the new fallback; the
     /// counters are cleared.
     pub fn reset(&mut self, x0: SVector<f64, N>, p0: Covariance<N>) -> Result<(), CtrlError> {
+        let order = self.order;
         *self = Self::new(x0, p0, self.sigma)?;
+        self.order = order;
         Ok(())
     }
 
@@ -455,45 +545,24 @@ impl<const N: usize> Ukf<N> {
         self.p = p;
     }
 
-    /// Factor `P` with the documented recovery.
+    /// Factor `P` (in the configured order) with the documented recovery.
     fn factor(&self) -> Factor<N> {
-        if let Some(c) = self.p.cholesky() {
-            return Factor {
-                l: c.unpack(),
-                p: self.p,
-                recovered: false,
-                reset: false,
-            };
-        }
-        if self.p.iter().all(|v| v.is_finite()) {
-            let sym = (self.p + self.p.transpose()) * 0.5;
-            let scale = (sym.trace() / N as f64).abs().max(1e-300);
-            for eps in JITTERS {
-                let mut pj = sym;
+        match &self.order {
+            None => factor_with_recovery(&self.p, self.fallback.matrix()),
+            Some(o) => {
+                let perm =
+                    |m: &SMatrix<f64, N, N>| SMatrix::<f64, N, N>::from_fn(|i, j| m[(o[i], o[j])]);
+                let f = factor_with_recovery(&perm(&self.p), &perm(self.fallback.matrix()));
+                let mut l = SMatrix::<f64, N, N>::zeros();
+                let mut p = SMatrix::<f64, N, N>::zeros();
                 for i in 0..N {
-                    pj[(i, i)] += eps * scale;
+                    for j in 0..N {
+                        l[(o[i], j)] = f.l[(i, j)];
+                        p[(o[i], o[j])] = f.p[(i, j)];
+                    }
                 }
-                if let Some(c) = pj.cholesky() {
-                    return Factor {
-                        l: c.unpack(),
-                        p: pj,
-                        recovered: true,
-                        reset: false,
-                    };
-                }
+                Factor { l, p, ..f }
             }
-        }
-        let p = *self.fallback.matrix();
-        // The fallback is validated positive definite at construction.
-        let l = p
-            .cholesky()
-            .map(|c| c.unpack())
-            .unwrap_or_else(SMatrix::identity);
-        Factor {
-            l,
-            p,
-            recovered: true,
-            reset: true,
         }
     }
 
@@ -529,7 +598,7 @@ impl<const N: usize> Ukf<N> {
         }
         let f = self.factor();
         let xs = sigma_points(&self.x, &f.l, self.weights.spread);
-        let ys = map_set(&xs, |x| model.propagate(x, u, dt));
+        let ys = model.propagate_set(&xs, u, dt);
         if !ys.all_finite() {
             return Err(CtrlError::NonFiniteObservation { what: "input" });
         }
@@ -577,19 +646,22 @@ impl<const N: usize> Ukf<N> {
         let ym = ys.mean(w);
         let mut s = ys.covariance(w, &ym) + r.matrix();
         symmetrize(&mut s);
-        let t = cross_covariance(&xs, &ys, w, &self.x, &ym);
+        let t = cross_covariance(&f.l, &ys, w);
         let chol = s.cholesky().ok_or(CtrlError::Numerical {
             what: "UKF update",
             reason: "innovation covariance not positive definite",
         })?;
-        // K^T = S^-1 T^T (S symmetric), solved by Cholesky.
-        let kt: SMatrix<f64, M, N> = chol.solve(&t.transpose());
+        // With S = Ls Ls^T and G = Ls^-1 T^T (one triangular solve, no inverse):
+        // K = T S^-1 = G^T Ls^-1, so K nu = G^T (Ls^-1 nu) and
+        // K T^T = K S K^T = G^T G (eq. 6.15), symmetric positive semidefinite.
+        let ls = chol.l_dirty();
+        let g: SMatrix<f64, M, N> = ls.solve_lower_triangular_unchecked(&t.transpose());
         let nu = y - ym;
-        let x = self.x + kt.transpose() * nu;
-        // P - K S K^T = P - K T^T (eq. 6.15), written symmetric.
-        let mut p = f.p - kt.transpose() * s * kt;
+        let z = ls.solve_lower_triangular_unchecked(&nu);
+        let x = self.x + g.transpose() * z;
+        let mut p = f.p - g.transpose() * g;
         symmetrize(&mut p);
-        let nis = nu.dot(&chol.solve(&nu));
+        let nis = z.norm_squared();
         if !(x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite())) {
             return Err(CtrlError::Numerical {
                 what: "UKF update",

@@ -1,0 +1,214 @@
+//! The augmented process model and the `WindUkf` wrapper: exactness of the
+//! structured propagation, agreement with the 1 ms plant, and input checks.
+
+use nalgebra::{SMatrix, Vector3};
+use quad_ctrl::estimation::{
+    AugState, AugmentedModel, BlockSigmas, MeasurementSet, WindUkf, WindUkfSettings, FACTOR_ORDER,
+    IDX_WIND, NZ,
+};
+use quad_ctrl::scenario::SensorNoise;
+use quad_ctrl::ukf::{map_set, sigma_points, ProcessModel, SigmaPoints};
+use quad_ctrl::CtrlError;
+use quad_dyn::{rk4_step, Params, Quadrotor, State};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+fn model() -> Quadrotor {
+    Quadrotor::new(Params::default()).unwrap()
+}
+
+fn tilted_state() -> AugState {
+    let mut z = AugState::zeros();
+    let vals = [
+        1.0, -2.0, 3.0, 0.5, -0.3, 0.2, 0.3, -0.2, 0.4, 0.5, -0.4, 0.3, 2.0, -1.0, 0.5,
+    ];
+    z.copy_from_slice(&vals);
+    z
+}
+
+#[test]
+fn structured_set_propagation_equals_point_by_point_rk4() {
+    let am = AugmentedModel {
+        model: model(),
+        substeps: 1,
+    };
+    let u = am.model.hover_input() + quad_dyn::Input::new(0.1, -0.05, 0.2, 0.0);
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    for substeps in [1, 3] {
+        let am = AugmentedModel { substeps, ..am };
+        for _ in 0..10 {
+            // a random covariance factored in FACTOR_ORDER, as WindUkf does
+            let a = SMatrix::<f64, NZ, NZ>::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal));
+            let p = a * a.transpose() * 0.01 + SMatrix::<f64, NZ, NZ>::identity() * 1e-3;
+            let o = FACTOR_ORDER;
+            let pp = SMatrix::<f64, NZ, NZ>::from_fn(|i, j| p[(o[i], o[j])]);
+            let lp = pp.cholesky().unwrap().unpack();
+            let mut s = SMatrix::<f64, NZ, NZ>::zeros();
+            for i in 0..NZ {
+                for j in 0..NZ {
+                    s[(o[i], j)] = lp[(i, j)];
+                }
+            }
+            assert!((s * s.transpose() - p).amax() < 1e-12);
+            let xs = sigma_points(&tilted_state(), &s, 4.0);
+            let fast = am.propagate_set(&xs, &u, 0.02);
+            let slow = map_set(&xs, |x| am.propagate(x, &u, 0.02));
+            let d = (fast.plus - slow.plus)
+                .amax()
+                .max((fast.minus - slow.minus).amax())
+                .max((fast.center - slow.center).amax());
+            assert!(
+                d < 1e-12,
+                "substeps {substeps}: structured propagation differs by {d}"
+            );
+        }
+    }
+}
+
+#[test]
+fn one_rk4_step_per_control_period_matches_the_1ms_plant() {
+    let m = model();
+    let am = AugmentedModel {
+        model: m,
+        substeps: 1,
+    };
+    let z = tilted_state();
+    let u = m.hover_input() * 1.3 + quad_dyn::Input::new(0.05, -0.05, 0.02, 0.0);
+    let zf = am.propagate(&z, &u, 0.02);
+    let mut x: State = z.fixed_rows::<12>(0).into_owned();
+    let f = Vector3::new(z[IDX_WIND], z[IDX_WIND + 1], z[IDX_WIND + 2]);
+    for _ in 0..20 {
+        x = rk4_step(&m, &x, &u, &f, 1e-3);
+    }
+    let d = (zf.fixed_rows::<12>(0) - x).amax();
+    assert!(d < 1e-6, "20 ms RK4 vs 20 x 1 ms: {d}");
+    assert_eq!(zf.fixed_rows::<3>(IDX_WIND), z.fixed_rows::<3>(IDX_WIND));
+}
+
+#[test]
+fn wind_ukf_rejects_non_finite_data_and_keeps_its_state() {
+    let m = model();
+    let mut ukf = WindUkf::new(m, WindUkfSettings::default(), State::zeros()).unwrap();
+    ukf.predict(&m.hover_input()).unwrap();
+    ukf.update(&State::from_element(0.01)).unwrap();
+    let before = ukf.clone();
+    let mut y = State::zeros();
+    y[0] = f64::NAN;
+    assert_eq!(
+        ukf.update(&y),
+        Err(CtrlError::NonFiniteObservation {
+            what: "measurement"
+        })
+    );
+    assert_eq!(ukf, before);
+    let mut u = m.hover_input();
+    u[2] = f64::INFINITY;
+    assert_eq!(
+        ukf.predict(&u),
+        Err(CtrlError::NonFiniteObservation { what: "input" })
+    );
+    assert_eq!(ukf, before);
+    assert!(ukf.predict_dt(&m.hover_input(), 0.0).is_err());
+    assert!(ukf.predict_dt(&m.hover_input(), f64::NAN).is_err());
+    assert_eq!(ukf, before);
+    assert!(ukf.reset(&State::repeat(f64::NAN)).is_err());
+    assert_eq!(ukf, before);
+
+    // the report's set ignores the components it does not measure, NaN included
+    let settings = WindUkfSettings {
+        measurement: MeasurementSet::Report,
+        ..WindUkfSettings::default()
+    };
+    let mut ukf = WindUkf::new(m, settings, State::zeros()).unwrap();
+    let mut y = State::zeros();
+    y[0] = f64::NAN;
+    y[6] = f64::NAN;
+    ukf.update(&y).unwrap();
+    y[9] = f64::NAN;
+    assert!(ukf.update(&y).is_err());
+}
+
+#[test]
+fn predict_dt_at_the_nominal_period_equals_predict_and_reset_restores() {
+    let m = model();
+    let x0 = State::from_element(0.02);
+    let mut a = WindUkf::new(m, WindUkfSettings::default(), x0).unwrap();
+    let mut b = a.clone();
+    let u = m.hover_input() * 1.1;
+    a.predict(&u).unwrap();
+    b.predict_dt(&u, 0.02).unwrap();
+    assert_eq!(a.augmented_state(), b.augmented_state());
+    assert!((a.covariance() - b.covariance()).amax() < 1e-15);
+    // half period: Q halves, and the mean differs
+    let mut c = WindUkf::new(m, WindUkfSettings::default(), x0).unwrap();
+    c.predict_dt(&u, 0.01).unwrap();
+    assert_ne!(c.augmented_state(), a.augmented_state());
+    a.reset(&x0).unwrap();
+    let fresh = WindUkf::new(m, WindUkfSettings::default(), x0).unwrap();
+    assert_eq!(a, fresh);
+    assert_eq!(fresh.state(), x0);
+    assert_eq!(fresh.wind(), Vector3::zeros());
+}
+
+#[test]
+fn settings_are_validated() {
+    let m = model();
+    let ok = WindUkfSettings::default();
+    assert!(ok.validate().is_ok());
+    assert_eq!(ok.measurement, MeasurementSet::Full);
+    let bad = [
+        WindUkfSettings { dt: 0.0, ..ok },
+        WindUkfSettings { dt: f64::NAN, ..ok },
+        WindUkfSettings { substeps: 0, ..ok },
+        WindUkfSettings {
+            sigma_points: SigmaPoints::Kappa { kappa: -20.0 },
+            ..ok
+        },
+        WindUkfSettings {
+            process_noise: BlockSigmas {
+                wind: -1.0,
+                ..ok.process_noise
+            },
+            ..ok
+        },
+        WindUkfSettings {
+            initial_sigma: BlockSigmas {
+                angle: 0.0,
+                ..ok.initial_sigma
+            },
+            ..ok
+        },
+        WindUkfSettings {
+            sensor_noise: SensorNoise {
+                velocity: 0.0,
+                ..SensorNoise::default()
+            },
+            ..ok
+        },
+    ];
+    for s in bad {
+        assert!(
+            matches!(s.validate(), Err(CtrlError::InvalidSetting { .. })),
+            "{s:?}"
+        );
+        assert!(WindUkf::new(m, s, State::zeros()).is_err());
+    }
+    // a zero sigma on a component the set does not measure is fine
+    let s = WindUkfSettings {
+        measurement: MeasurementSet::Report,
+        sensor_noise: SensorNoise {
+            position: 0.0,
+            angle: 0.0,
+            ..SensorNoise::default()
+        },
+        ..ok
+    };
+    assert!(WindUkf::new(m, s, State::zeros()).is_ok());
+    assert!(WindUkf::new(m, ok, State::repeat(f64::INFINITY)).is_err());
+    assert_eq!(
+        MeasurementSet::from_name("report").unwrap(),
+        MeasurementSet::Report
+    );
+    assert!(MeasurementSet::from_name("gps").is_err());
+}
