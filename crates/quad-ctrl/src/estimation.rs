@@ -20,8 +20,15 @@
 //! directions) or yaw (1), and a constant tilt cannot be told from a constant
 //! horizontal wind, since both only produce the same horizontal acceleration:
 //! `(d theta, d F_x) = (1, -m g)` and `(d phi, d F_y) = (1, m g)` (at yaw 0) leave every
-//! measured signal unchanged. A filter on eq. 6.16 therefore estimates the wind only
-//! through its prior on the tilt. [`MeasurementSet::Full`] (position, velocity,
+//! measured signal unchanged. A filter on eq. 6.16 therefore splits the measured
+//! acceleration into tilt and wind only through its prior: it works while it
+//! dead-reckons the tilt from the measured rates with an exact model and a correct
+//! initial attitude (on S1 open loop, from the true initial state, the wind RMS error
+//! is 0.15 N against 0.12 N with the full set), but an initial tilt error of
+//! 0.05 rad becomes a permanent wind bias of `m g 0.05 = 0.23 N` in hover
+//! (`tests/estimation_wind.rs`). Along a manoeuvre with varying thrust the split
+//! becomes weakly observable, which the hover rank does not show.
+//! [`MeasurementSet::Full`] (position, velocity,
 //! angles and rates, as from GPS/mocap + AHRS) makes the augmented system fully
 //! observable (rank 15), and is the **default** ([`WindUkfSettings::default`]) and
 //! the set ANDI uses.
@@ -496,8 +503,9 @@ fn augment(x0: &State) -> Result<AugState, CtrlError> {
 
 /// Relative tolerance of the observability rank: singular values at most
 /// `OBSERVABILITY_RTOL * sigma_max` of the (block-row normalized) observability
-/// matrix count as zero. At hover the nonzero singular values are above 1e-3 of the
-/// largest and the zero ones below 1e-14, so the decision is not sensitive to it.
+/// matrix count as zero. At hover the nonzero singular values are above 2e-2 of the
+/// largest and the zero ones below 1e-16 of it (both sets, Table 3.1 parameters),
+/// so the decision is not sensitive to the tolerance.
 pub const OBSERVABILITY_RTOL: f64 = 1e-9;
 
 /// Continuous-time Jacobian of the augmented model at hover (yaw 0): the 12-state

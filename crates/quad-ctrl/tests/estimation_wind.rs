@@ -11,7 +11,7 @@
 //! loop, and the runner's metrics compute the wind-estimate RMS error after 10 s.
 
 use nalgebra::Vector3;
-use quad_ctrl::estimation::{WindUkf, WindUkfSettings};
+use quad_ctrl::estimation::{MeasurementSet, WindUkf, WindUkfSettings};
 use quad_ctrl::scenario::Scenario;
 use quad_ctrl::sim::simulate;
 use quad_ctrl::{Controller, CtrlError, Observation};
@@ -28,13 +28,13 @@ struct TruthPd {
 }
 
 impl TruthPd {
-    fn new(scenario: &Scenario, settings: WindUkfSettings) -> Self {
+    fn new(scenario: &Scenario, settings: WindUkfSettings, x0_est: State) -> Self {
         let model = Quadrotor::new(scenario.params).unwrap();
         Self {
             model,
             reference: scenario.reference,
             wind: scenario.wind.build(scenario.seed).unwrap(),
-            ukf: WindUkf::new(model, settings, scenario.x0).unwrap(),
+            ukf: WindUkf::new(model, settings, x0_est).unwrap(),
             first: true,
             x0: scenario.x0,
             errors: 0,
@@ -93,17 +93,33 @@ impl Controller for TruthPd {
     }
 }
 
-/// Run S1 for `duration` s and return (wind RMS error after 10 s, tracking MSE, ctrl).
+/// Run S1 for `duration` s with the filter started at `x0_est` (the plant starts at
+/// rest at the origin); return (wind RMS error after 10 s, tracking MSE, the
+/// controller, the log).
+fn run_from(
+    settings: WindUkfSettings,
+    scenario: Scenario,
+    x0_est: State,
+) -> (f64, Vector3<f64>, TruthPd, quad_ctrl::sim::SimLog) {
+    let mut ctrl = TruthPd::new(&scenario, settings, x0_est);
+    let res = simulate(&mut ctrl, &scenario).unwrap();
+    assert!(!res.diverged, "truth controller diverged");
+    assert_eq!(res.controller_errors, 0);
+    (
+        res.metrics.wind_est_rms.unwrap(),
+        res.metrics.mse,
+        ctrl,
+        res.log,
+    )
+}
+
 fn run(settings: WindUkfSettings, duration: f64) -> (f64, Vector3<f64>, TruthPd) {
     let scenario = Scenario {
         duration,
         ..Scenario::s1()
     };
-    let mut ctrl = TruthPd::new(&scenario, settings);
-    let res = simulate(&mut ctrl, &scenario).unwrap();
-    assert!(!res.diverged, "truth controller diverged");
-    assert_eq!(res.controller_errors, 0);
-    (res.metrics.wind_est_rms.unwrap(), res.metrics.mse, ctrl)
+    let (rms, mse, ctrl, _) = run_from(settings, scenario, State::zeros());
+    (rms, mse, ctrl)
 }
 
 #[test]
@@ -118,4 +134,58 @@ fn s1_wind_estimate_rms_below_0p3_n_with_full_set() {
         "trajectory generator tracks poorly: {mse:?}"
     );
     assert!(rms <= 0.3, "wind RMS error {rms} N > 0.3 N");
+}
+
+/// The report's set (eq. 6.16): position, yaw and the tilt/wind split are
+/// unobservable at hover (the erratum documented in `estimation`). Hovering in still
+/// air with the filter started at a 0.05 rad roll and pitch error, the filter on
+/// eq. 6.16 keeps a wind bias of about `m g 0.05 = 0.23 N` per horizontal axis for
+/// good (it fits the observable sum `g tilt + F / m`, never the split); on the full
+/// set the error vanishes.
+#[test]
+fn s1_report_set_cannot_split_tilt_from_wind() {
+    let mut x0_est = State::zeros();
+    x0_est[6] = 0.05;
+    x0_est[7] = 0.05;
+    let mean_err = |set| {
+        let settings = WindUkfSettings {
+            measurement: set,
+            ..WindUkfSettings::default()
+        };
+        let scenario = Scenario {
+            duration: 40.0,
+            wind: quad_ctrl::scenario::WindSpec::None,
+            reference: quad_dyn::AnyReference::Hover(
+                quad_dyn::Hover::new(Vector3::zeros(), 0.0).unwrap(),
+            ),
+            ..Scenario::s1()
+        };
+        let (_, _, ctrl, log) = run_from(settings, scenario, x0_est);
+        assert_eq!(ctrl.errors, 0);
+        let w = log.wind_est.as_ref().unwrap();
+        let mut e = Vector3::zeros();
+        let mut n = 0.0;
+        for k in 0..log.t.len() {
+            if log.t[k] >= 20.0 {
+                e += w[k] - log.wind[k];
+                n += 1.0;
+            }
+        }
+        (e / n, ctrl.ukf.state())
+    };
+    let (e_report, x_report) = mean_err(MeasurementSet::Report);
+    let (e_full, _) = mean_err(MeasurementSet::Full);
+    eprintln!(
+        "mean wind error over 20..40 s: report {:?}, full {:?}; report tilt {:?}",
+        e_report.as_slice(),
+        e_full.as_slice(),
+        x_report.fixed_rows::<2>(6).as_slice()
+    );
+    let mg = 0.468 * 9.81 * 0.05;
+    // x: theta error +0.05 => F_x error -m g 0.05; y: phi error +0.05 => F_y error +m g 0.05
+    assert!(
+        e_report[0] < -0.5 * mg && e_report[1] > 0.5 * mg,
+        "{e_report:?}"
+    );
+    assert!(e_full.xy().norm() < 0.1 * mg, "{e_full:?}");
 }
