@@ -315,15 +315,26 @@ pub fn sigma_points<const N: usize>(
     s
 }
 
+/// Moments of `y = f(x)` from [`unscented_transform`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transformed<const N: usize, const K: usize> {
+    /// Mean of `y`.
+    pub mean: SVector<f64, K>,
+    /// Covariance of `y`.
+    pub cov: SMatrix<f64, K, K>,
+    /// Cross-covariance `Cov(x, y)`.
+    pub cross: SMatrix<f64, N, K>,
+}
+
 /// The unscented transform of `(mu, P)` through `f`: mean, covariance, and the
 /// cross-covariance `Cov(x, f(x))`. Allocation-free; fails only if `P` is not
-/// positive definite.
+/// positive definite or the sigma-point parameters are invalid.
 pub fn unscented_transform<const N: usize, const K: usize>(
     mu: &SVector<f64, N>,
     p: &SMatrix<f64, N, N>,
     sigma: &SigmaPoints,
     f: impl Fn(&SVector<f64, N>) -> SVector<f64, K>,
-) -> Result<(SVector<f64, K>, SMatrix<f64, K, K>, SMatrix<f64, N, K>), CtrlError> {
+) -> Result<Transformed<N, K>, CtrlError> {
     let w = sigma.weights(N)?;
     let l = p
         .cholesky()
@@ -337,7 +348,11 @@ pub fn unscented_transform<const N: usize, const K: usize>(
     let ym = ys.mean(&w);
     let pyy = ys.covariance(&w, &ym);
     let pxy = cross_covariance(&l, &ys, &w);
-    Ok((ym, pyy, pxy))
+    Ok(Transformed {
+        mean: ym,
+        cov: pyy,
+        cross: pxy,
+    })
 }
 
 /// Map every point of a set through `f`.

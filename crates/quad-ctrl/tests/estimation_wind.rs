@@ -165,9 +165,9 @@ fn s1_report_set_cannot_split_tilt_from_wind() {
         let w = log.wind_est.as_ref().unwrap();
         let mut e = Vector3::zeros();
         let mut n = 0.0;
-        for k in 0..log.t.len() {
-            if log.t[k] >= 20.0 {
-                e += w[k] - log.wind[k];
+        for ((t, we), wt) in log.t.iter().zip(w).zip(&log.wind) {
+            if *t >= 20.0 {
+                e += we - wt;
                 n += 1.0;
             }
         }

@@ -247,8 +247,8 @@ fn unscented_transform_of_1d_polynomials_matches_gaussian_moments() {
             },
         ];
         for sp in exact4 {
-            let (ym, yv, _) =
-                unscented_transform(&m, &p, &sp, |x| Vector1::new(x[0] * x[0])).unwrap();
+            let t = unscented_transform(&m, &p, &sp, |x| Vector1::new(x[0] * x[0])).unwrap();
+            let (ym, yv) = (t.mean, t.cov);
             assert!((ym[0] - (mu * mu + s2)).abs() < 1e-12, "{sp:?}");
             let var = 4.0 * mu * mu * s2 + 2.0 * s2 * s2;
             assert!(
@@ -259,16 +259,18 @@ fn unscented_transform_of_1d_polynomials_matches_gaussian_moments() {
         }
         // any symmetric set: cubic mean exact
         for sp in variants().into_iter().filter(|sp| sp.weights(1).is_ok()) {
-            let (ym, _, _) =
-                unscented_transform(&m, &p, &sp, |x| Vector1::new(x[0].powi(3))).unwrap();
+            let ym = unscented_transform(&m, &p, &sp, |x| Vector1::new(x[0].powi(3)))
+                .unwrap()
+                .mean;
             let e3 = mu.powi(3) + 3.0 * mu * s2;
             assert!((ym[0] - e3).abs() < 1e-10 * e3.abs().max(1.0), "{sp:?}");
         }
         // n + kappa = 3 matches Cov(x, x^3), which needs E[d^4] = 3 s^4
-        let (_, _, pxy) = unscented_transform(&m, &p, &SigmaPoints::Kappa { kappa: 2.0 }, |x| {
+        let pxy = unscented_transform(&m, &p, &SigmaPoints::Kappa { kappa: 2.0 }, |x| {
             Vector1::new(x[0].powi(3))
         })
-        .unwrap();
+        .unwrap()
+        .cross;
         let c = 3.0 * mu * mu * s2 + 3.0 * s2 * s2;
         assert!((pxy[(0, 0)] - c).abs() < 1e-10 * c.max(1.0));
     }
@@ -301,7 +303,8 @@ fn unscented_transform_of_3d_quadratic_and_cubic_maps_matches_closed_form() {
             + 3.0 * mu[2] * p[(2, 2)];
         let cxq = 2.0 * p * a * mu;
         for sp in variants() {
-            let (ym, _, pxy) = unscented_transform(&mu, &p, &sp, f).unwrap();
+            let t = unscented_transform(&mu, &p, &sp, f).unwrap();
+            let (ym, pxy) = (t.mean, t.cross);
             let want = SVector::<f64, 3>::new(e0, e1, e2);
             assert!(
                 (ym - want).amax() < 1e-10 * want.amax().max(1.0),
