@@ -354,6 +354,14 @@ impl<const M: usize> MeasurementModel<NZ, M> for Select<M> {
     fn measure(&self, z: &AugState) -> SVector<f64, M> {
         SVector::<f64, M>::from_fn(|i, _| z[self.0[i]])
     }
+
+    fn linear_map(&self) -> Option<SMatrix<f64, M, NZ>> {
+        let mut h = SMatrix::<f64, M, NZ>::zeros();
+        for (row, &i) in self.0.iter().enumerate() {
+            h[(row, i)] = 1.0;
+        }
+        Some(h)
+    }
 }
 
 /// The 15-state wind-estimating UKF (report ch. 6.3) on [`AugmentedModel`].

@@ -8,8 +8,8 @@
 //!
 //! # Sigma points (eq. 6.3-6.4)
 //! Stable Rust cannot name `SMatrix<f64, N, {2N+1}>` for a generic `N`, so the
-//! `2N + 1` sigma points are stored as a centre plus two arrays
-//! `[SVector<f64, N>; N]`:
+//! `2N + 1` sigma points are stored as a centre plus two `N x N` matrices, one point
+//! per column ([`SigmaSet`]):
 //! ```text
 //! X_0    = mu
 //! X_+i   = mu + c L e_i,    X_-i = mu - c L e_i,    i = 1..N,    P = L L^T
@@ -33,6 +33,8 @@
 //!   `G = Ls^-1 T^T`, `x += G^T Ls^-1 (y - y_hat)`, `P -= G^T G` (that is
 //!   `K T^T = K S K^T` of eq. 6.15, symmetric by construction), then explicit
 //!   symmetrization `P = (P + P^T) / 2` after every predict and update.
+//!   A model that declares itself linear ([`MeasurementModel::linear_map`]) gets the
+//!   same update from the closed-form moments, without sigma points.
 //!
 //! # Square root and factor order
 //! The points lie along the columns of a square root `S` of `P` (`S S^T = P`): by
@@ -59,8 +61,10 @@
 //! # Errors
 //! Non-finite inputs, measurements or time steps, and non-finite results of the
 //! user's models, give [`CtrlError::NonFiniteObservation`] (or
-//! [`CtrlError::InvalidSetting`] for a bad `dt`); the filter state (mean,
-//! covariance, counters) is then left exactly as it was.
+//! [`CtrlError::InvalidSetting`] for a bad `dt`); an innovation covariance that is
+//! not positive definite (possible only with negative weights) or a non-finite
+//! result gives [`CtrlError::Numerical`]. In every error case the filter state
+//! (mean, covariance, counters) is left exactly as it was.
 
 use crate::error::CtrlError;
 use nalgebra::{SMatrix, SVector};
@@ -93,6 +97,14 @@ pub trait ProcessModel<const N: usize> {
 pub trait MeasurementModel<const N: usize, const M: usize> {
     /// Predicted measurement of state `x`.
     fn measure(&self, x: &SVector<f64, N>) -> SVector<f64, M>;
+
+    /// `Some(H)` if the model is exactly linear, `h(x) = H x` (default `None`). For a
+    /// linear model the unscented update equals the Kalman update
+    /// (`y_hat = H x`, `S = H P H^T + R`, `T = P H^T`), so the filter then skips the
+    /// sigma points; the result is the same to rounding (tested), only cheaper.
+    fn linear_map(&self) -> Option<SMatrix<f64, M, N>> {
+        None
+    }
 }
 
 /// A validated covariance: finite, symmetric (to 1e-9 relative) and positive definite.
@@ -649,19 +661,32 @@ impl<const N: usize> Ukf<N> {
                 what: "measurement",
             });
         }
-        let f = self.factor();
-        let xs = sigma_points(&self.x, &f.l, self.weights.spread);
-        let ys = map_set(&xs, |x| h.measure(x));
-        if !ys.all_finite() {
-            return Err(CtrlError::NonFiniteObservation {
-                what: "measurement",
+        let (ym, mut s, t, f) = if let Some(hm) = h.linear_map() {
+            // Linear model: the moments in closed form (what the sigma points give).
+            let pht = self.p * hm.transpose();
+            (hm * self.x, hm * pht + r.matrix(), pht, None)
+        } else {
+            let f = self.factor();
+            let xs = sigma_points(&self.x, &f.l, self.weights.spread);
+            let ys = map_set(&xs, |x| h.measure(x));
+            if !ys.all_finite() {
+                return Err(CtrlError::NonFiniteObservation {
+                    what: "measurement",
+                });
+            }
+            let w = &self.weights;
+            let ym = ys.mean(w);
+            let s = ys.covariance(w, &ym) + r.matrix();
+            let t = cross_covariance(&f.l, &ys, w);
+            (ym, s, t, Some(f))
+        };
+        if !(ym.iter().all(|v| v.is_finite()) && s.iter().all(|v| v.is_finite())) {
+            return Err(CtrlError::Numerical {
+                what: "UKF update",
+                reason: "non-finite predicted measurement or innovation covariance",
             });
         }
-        let w = &self.weights;
-        let ym = ys.mean(w);
-        let mut s = ys.covariance(w, &ym) + r.matrix();
         symmetrize(&mut s);
-        let t = cross_covariance(&f.l, &ys, w);
         let chol = s.cholesky().ok_or(CtrlError::Numerical {
             what: "UKF update",
             reason: "innovation covariance not positive definite",
@@ -674,7 +699,8 @@ impl<const N: usize> Ukf<N> {
         let nu = y - ym;
         let z = ls.solve_lower_triangular_unchecked(&nu);
         let x = self.x + g.transpose() * z;
-        let mut p = f.p - g.transpose() * g;
+        let p_prior = f.as_ref().map_or(&self.p, |f| &f.p);
+        let mut p = p_prior - g.transpose() * g;
         symmetrize(&mut p);
         let nis = z.norm_squared();
         if !(x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite())) {
@@ -683,7 +709,9 @@ impl<const N: usize> Ukf<N> {
                 reason: "non-finite result",
             });
         }
-        self.count(&f);
+        if let Some(f) = &f {
+            self.count(f);
+        }
         self.x = x;
         self.p = p;
         Ok(nis)

@@ -62,6 +62,18 @@ impl MeasurementModel<N, M> for LinearObs {
     }
 }
 
+/// The same model, declaring its linearity (closed-form update path).
+struct DeclaredLinearObs(SMatrix<f64, M, N>);
+
+impl MeasurementModel<N, M> for DeclaredLinearObs {
+    fn measure(&self, x: &V) -> SVector<f64, M> {
+        self.0 * x
+    }
+    fn linear_map(&self) -> Option<SMatrix<f64, M, N>> {
+        Some(self.0)
+    }
+}
+
 fn h() -> SMatrix<f64, M, N> {
     #[rustfmt::skip]
     let h = SMatrix::<f64, M, N>::new(
@@ -128,6 +140,7 @@ fn ukf_equals_kalman_filter_on_linear_gaussian_system() {
     let x0 = V::new(1.0, -2.0, 0.5, 0.1);
     for sp in variants() {
         let mut ukf = Ukf::new(x0, Covariance::new(p0).unwrap(), sp).unwrap();
+        let mut lin = ukf.clone();
         let mut kf = Kf { x: x0, p: p0 };
         let qc = Covariance::new(q).unwrap();
         let rc = Covariance::new(r).unwrap();
@@ -138,7 +151,11 @@ fn ukf_equals_kalman_filter_on_linear_gaussian_system() {
             kf.predict(&sys, &u, &q);
             let y = SVector::<f64, M>::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal));
             ukf.update(&LinearObs(hm), &y, &rc).unwrap();
+            lin.predict(&sys, &u, 0.1, &qc).unwrap();
+            lin.update(&DeclaredLinearObs(hm), &y, &rc).unwrap();
             kf.update(&hm, &y, &r);
+            assert!((lin.state() - kf.x).amax() < 1e-10);
+            assert!((lin.covariance() - kf.p).amax() < 1e-10 * kf.p.amax());
             let dx = (ukf.state() - kf.x).amax();
             let dp = (ukf.covariance() - kf.p).amax() / kf.p.amax();
             assert!(dx < 1e-10, "{sp:?} step {k}: state differs by {dx}");
