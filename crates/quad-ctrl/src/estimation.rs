@@ -407,7 +407,10 @@ impl WindUkf {
     }
 
     /// Time update over the nominal period [`WindUkfSettings::dt`] with the thrusts
-    /// `u` (N) applied over it. State unchanged on error (non-finite `u`).
+    /// `u` (N) applied over it. State unchanged on error: non-finite `u`, or
+    /// ([`CtrlError::Numerical`]) a sigma point at the Euler-angle singularity
+    /// `theta = +-pi/2`, which only a covariance grown by tens of seconds of
+    /// predicts without updates reaches; the next update shrinks it again.
     pub fn predict(&mut self, u: &Input) -> Result<(), CtrlError> {
         self.ukf
             .predict(&self.process, u, self.settings.dt, &self.q)

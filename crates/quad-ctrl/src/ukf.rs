@@ -59,11 +59,11 @@
 //! with the repaired `P`.
 //!
 //! # Errors
-//! Non-finite inputs, measurements or time steps, and non-finite results of the
-//! user's models, give [`CtrlError::NonFiniteObservation`] (or
-//! [`CtrlError::InvalidSetting`] for a bad `dt`); an innovation covariance that is
-//! not positive definite (possible only with negative weights) or a non-finite
-//! result gives [`CtrlError::Numerical`]. In every error case the filter state
+//! Non-finite inputs or measurements (and non-finite outputs of a user's
+//! measurement model) give [`CtrlError::NonFiniteObservation`]; a bad `dt` gives
+//! [`CtrlError::InvalidSetting`]; a non-finite propagated sigma point, an innovation
+//! covariance that is not positive definite (possible only with negative weights)
+//! or a non-finite result gives [`CtrlError::Numerical`]. In every error case the filter state
 //! (mean, covariance, counters) is left exactly as it was.
 
 use crate::error::CtrlError;
@@ -605,8 +605,11 @@ impl<const N: usize> Ukf<N> {
     /// Time update (eq. 6.6-6.8): propagate the sigma points through `model` over `dt`
     /// seconds with input `u` held, then add the per-step process noise `q`.
     ///
-    /// Errors (state unchanged): `dt` not finite and > 0, `u` rejected by
-    /// [`ProcessModel::input_is_finite`], or a non-finite propagated point.
+    /// Errors (state unchanged): `dt` not finite and > 0 ([`CtrlError::InvalidSetting`]),
+    /// `u` rejected by [`ProcessModel::input_is_finite`]
+    /// ([`CtrlError::NonFiniteObservation`]), or a non-finite propagated point
+    /// ([`CtrlError::Numerical`]; e.g. a covariance grown so large, after many predicts
+    /// without an update, that sigma points reach a singularity of the model).
     pub fn predict<F: ProcessModel<N>>(
         &mut self,
         model: &F,
@@ -627,7 +630,10 @@ impl<const N: usize> Ukf<N> {
         let xs = sigma_points(&self.x, &f.l, self.weights.spread);
         let ys = model.propagate_set(&xs, u, dt);
         if !ys.all_finite() {
-            return Err(CtrlError::NonFiniteObservation { what: "input" });
+            return Err(CtrlError::Numerical {
+                what: "UKF predict",
+                reason: "non-finite propagated sigma point",
+            });
         }
         let xm = ys.mean(&self.weights);
         let mut p = ys.covariance(&self.weights, &xm) + q.matrix();

@@ -368,7 +368,7 @@ fn non_finite_inputs_and_measurements_are_rejected_with_state_unchanged() {
     assert_eq!(e, Err(CtrlError::NonFiniteObservation { what: "input" }));
     assert_eq!(ukf, before);
     let e = ukf.predict(&Ident { nan: true }, &1.0, 0.1, &q);
-    assert!(matches!(e, Err(CtrlError::NonFiniteObservation { .. })));
+    assert!(matches!(e, Err(CtrlError::Numerical { .. })));
     assert_eq!(ukf, before);
     for dt in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         let e = ukf.predict(&Ident { nan: false }, &1.0, dt, &q);
