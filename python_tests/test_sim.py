@@ -149,12 +149,12 @@ def test_bad_input_raises_value_error(kwargs, match):
         quadrs.simulate(ctrl, **kwargs)
 
 
-@pytest.mark.parametrize("name", ["lqr", "ndi", "andi", "mpc"])
-def test_unavailable_controllers_say_so(name):
-    if name in quadrs.available_controllers():
-        pytest.skip(f"{name} is available")
-    with pytest.raises(ValueError, match=f"controller '{name}' is not available"):
-        quadrs.simulate(name, duration=1.0)
+def test_unavailable_controllers_say_so():
+    """A known controller that this build cannot construct names itself in the error
+    (every one is wired today; the check stays for builds where one is not)."""
+    for name in {"lqr", "ndi", "andi", "mpc"} - set(quadrs.available_controllers()):
+        with pytest.raises(ValueError, match=f"controller '{name}' is not available"):
+            quadrs.simulate(name, duration=1.0)
 
 
 def test_available_controllers():
