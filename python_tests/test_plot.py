@@ -1,0 +1,237 @@
+"""quadrs.plot on synthetic results built here with numpy (independent of the bindings).
+
+If the compiled package is not installed, plot.py is loaded straight from its file,
+so these tests run with only numpy + matplotlib.
+"""
+
+import importlib.util
+import math
+import pathlib
+import types
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+_PLOT_PY = (
+    pathlib.Path(__file__).resolve().parents[1] / "crates" / "quad-py" / "python" / "quadrs" / "plot.py"
+)
+
+try:
+    from quadrs import plot as qp
+except ImportError:  # bindings not built: use the pure-Python module directly
+    _spec = importlib.util.spec_from_file_location("quadrs_plot_standalone", _PLOT_PY)
+    qp = importlib.util.module_from_spec(_spec)
+    _spec.loader.exec_module(qp)
+
+HOVER_RPM = math.sqrt(0.468 * 9.81 / 4 / 2.98e-3) * 60 / (2 * math.pi)
+
+
+def synthetic(n=500, with_estimate=True):
+    """A figure-8-like run: reference, a lagging noisy 'flight', rpm around hover, wind."""
+    rng = np.random.default_rng(0)
+    t = np.arange(n) * 0.02
+    w = 2 * math.pi / 20
+    ref = np.zeros((n, 12))
+    ref[:, 0] = 20 * np.sin(w * t)
+    ref[:, 1] = 20 * np.sin(w * t) * np.cos(w * t)
+    ref[:, 2] = 5 + np.sin(w * t)
+    ref[:, 3] = 20 * w * np.cos(w * t)
+    ref[:, 4] = 20 * w * np.cos(2 * w * t)
+    ref[:, 5] = w * np.cos(w * t)
+    x = ref + 0.1 * rng.standard_normal((n, 12))
+    wind = np.zeros((n, 3))
+    wind[:, 0] = 5 * np.sin(2 * math.pi * t / 50)
+    return types.SimpleNamespace(
+        controller="andi",
+        t=t,
+        x=x,
+        x_ref=ref,
+        u=np.full((n, 4), 0.468 * 9.81 / 4),
+        rpm=HOVER_RPM * (1 + 0.3 * np.sin(t)[:, None] * np.ones((1, 4))),
+        wind=wind,
+        wind_est=(wind + 0.1 * rng.standard_normal((n, 3))) if with_estimate else None,
+        compute_time=np.abs(1e-4 + 2e-5 * rng.standard_normal(n)),
+        mse=np.mean((x[:, :3] - ref[:, :3]) ** 2, axis=0),
+    )
+
+
+def bound_result():
+    sigma = np.geomspace(1e-3, 5e-2, 6)
+    return types.SimpleNamespace(
+        sigma=sigma, bound=40 * sigma**2, mean_v=10 * sigma**2, predicted=11 * sigma**2
+    )
+
+
+RUN_PLOTS = [
+    qp.plot_tracking,
+    qp.plot_velocities,
+    qp.plot_trajectory_3d,
+    qp.plot_rpm,
+    qp.plot_wind,
+    qp.plot_solve_time,
+]
+
+
+def _save(fig, path):
+    assert isinstance(fig, Figure)
+    fig.savefig(path, dpi=60)
+    assert path.stat().st_size > 1000
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("fn", RUN_PLOTS, ids=lambda f: f.__name__)
+def test_each_plot_writes_a_png(fn, tmp_path):
+    _save(fn(synthetic()), tmp_path / f"{fn.__name__}.png")
+
+
+@pytest.mark.parametrize("fn", RUN_PLOTS, ids=lambda f: f.__name__)
+def test_dict_of_arrays_works_too(fn, tmp_path):
+    _save(fn(vars(synthetic())), tmp_path / f"{fn.__name__}.png")
+
+
+def test_ultimate_bound_single_and_overlay(tmp_path):
+    _save(qp.plot_ultimate_bound(bound_result()), tmp_path / "ub.png")
+    b2 = vars(bound_result())
+    b2["predicted"] = None  # a prediction is optional
+    _save(qp.plot_ultimate_bound({"lqr": bound_result(), "mpc": b2}), tmp_path / "ub2.png")
+    ax = qp.plot_ultimate_bound(bound_result()).axes[0]
+    assert ax.get_xscale() == "log" and ax.get_yscale() == "log"
+
+
+def test_plot_options(tmp_path):
+    r = synthetic()
+    _save(qp.plot_velocities(r, vz_limit=1.5, title="MPC"), tmp_path / "v.png")
+    _save(qp.plot_solve_time(r, deadline=0.01), tmp_path / "s.png")
+    params = types.SimpleNamespace(mass=0.5, g=9.81, kf=3e-3)
+    _save(qp.plot_rpm(r, params=params, limits=(0.3, 1.6)), tmp_path / "r.png")
+
+
+def test_rpm_limit_lines_are_at_the_actuator_limits():
+    ax = qp.plot_rpm(synthetic()).axes[0]
+    levels = sorted(
+        float(line.get_ydata()[0]) for line in ax.get_lines() if len(set(line.get_ydata())) == 1
+    )
+    assert levels == pytest.approx([0.25 * HOVER_RPM, HOVER_RPM, 1.75 * HOVER_RPM])
+    assert qp.hover_rpm() == pytest.approx(HOVER_RPM)
+
+
+def test_solve_time_axis_and_deadline():
+    ax = qp.plot_solve_time(synthetic()).axes[0]
+    assert ax.get_yscale() == "log"
+    assert any(
+        np.allclose(line.get_ydata(), 20.0) for line in ax.get_lines()
+    ), "no 20 ms deadline line"
+
+
+def test_tracking_plots_the_reference():
+    r = synthetic()
+    fig = qp.plot_tracking(r)
+    assert len(fig.axes) == 6
+    ydata = [line.get_ydata() for line in fig.axes[0].get_lines()]
+    assert any(np.array_equal(y, r.x_ref[:, 0]) for y in ydata)
+    assert any(np.array_equal(y, r.x[:, 0]) for y in ydata)
+
+
+# ----------------------------------------------------------------- bad input --
+
+
+def test_no_wind_estimate_is_a_clear_error():
+    with pytest.raises(ValueError, match="no wind estimate"):
+        qp.plot_wind(synthetic(with_estimate=False))
+
+
+@pytest.mark.parametrize("fn", RUN_PLOTS, ids=lambda f: f.__name__)
+def test_wrong_shape(fn):
+    r = synthetic()
+    for name, bad in (
+        ("x", r.x[:, :11]),
+        ("x_ref", r.x_ref[:-1]),
+        ("rpm", r.rpm[:, :3]),
+        ("wind", r.wind.T),
+        ("wind_est", r.wind_est[:, :2]),
+        ("compute_time", r.compute_time[:, None]),
+    ):
+        setattr(r, name, bad)
+    with pytest.raises(ValueError, match="shape|rows"):
+        fn(r)
+
+
+@pytest.mark.parametrize("fn", RUN_PLOTS, ids=lambda f: f.__name__)
+def test_nan(fn):
+    r = synthetic()
+    for name in ("x", "x_ref", "rpm", "wind", "wind_est", "compute_time"):
+        a = getattr(r, name).copy()
+        a[7] = np.nan
+        setattr(r, name, a)
+    with pytest.raises(ValueError, match="NaN or inf"):
+        fn(r)
+
+
+@pytest.mark.parametrize("fn", RUN_PLOTS, ids=lambda f: f.__name__)
+def test_missing_array_and_non_result(fn):
+    with pytest.raises(ValueError, match="has no `t`"):
+        fn(object())
+    d = vars(synthetic())
+    del d["x"], d["rpm"], d["wind"], d["compute_time"]
+    with pytest.raises(ValueError, match="has no"):
+        fn(d)
+
+
+def test_non_numeric_and_empty():
+    r = synthetic()
+    r.t = ["a"] * len(r.t)
+    with pytest.raises(ValueError, match="`t` is not a numeric array"):
+        qp.plot_tracking(r)
+    r = synthetic()
+    r.t, r.x, r.x_ref = r.t[:0], r.x[:0], r.x_ref[:0]
+    with pytest.raises(ValueError, match="empty"):
+        qp.plot_tracking(r)
+    r = synthetic()
+    r.t = r.t[::-1].copy()
+    with pytest.raises(ValueError, match="non-decreasing"):
+        qp.plot_tracking(r)
+
+
+def test_bad_options():
+    r = synthetic()
+    with pytest.raises(ValueError, match="vz_limit"):
+        qp.plot_velocities(r, vz_limit=-1.0)
+    with pytest.raises(ValueError, match="deadline"):
+        qp.plot_solve_time(r, deadline=0.0)
+    with pytest.raises(ValueError, match="limits"):
+        qp.plot_rpm(r, limits=(1.75, 0.25))
+    with pytest.raises(ValueError, match="limits"):
+        qp.plot_rpm(r, limits=(0.25,))
+    with pytest.raises(ValueError, match="params"):
+        qp.plot_rpm(r, params=object())
+    with pytest.raises(ValueError, match="kf"):
+        qp.plot_rpm(r, params=types.SimpleNamespace(mass=0.5, g=9.81, kf=float("nan")))
+    r.compute_time = -r.compute_time
+    with pytest.raises(ValueError, match=">= 0"):
+        qp.plot_solve_time(r)
+
+
+def test_bad_bound_results():
+    b = bound_result()
+    b.bound = b.bound[:-1]
+    with pytest.raises(ValueError, match="rows"):
+        qp.plot_ultimate_bound(b)
+    b = bound_result()
+    b.mean_v = b.mean_v.copy()
+    b.mean_v[0] = 0.0
+    with pytest.raises(ValueError, match="> 0"):
+        qp.plot_ultimate_bound(b)
+    b = bound_result()
+    b.predicted = b.predicted.copy()
+    b.predicted[2] = np.inf
+    with pytest.raises(ValueError, match="NaN or inf"):
+        qp.plot_ultimate_bound({"ndi": b})
+    with pytest.raises(ValueError, match="empty mapping"):
+        qp.plot_ultimate_bound({})
+    with pytest.raises(ValueError, match="has no `sigma`"):
+        qp.plot_ultimate_bound(object())
