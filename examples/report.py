@@ -258,7 +258,9 @@ def bound_task(quadrs: Any, ctrl: str, options: Dict[str, Any], sigma: float,
         if not options:
             raise
         b = quadrs.ultimate_bound(ctrl, [sigma], duration=duration, seed=seed)
-    return {k: float(np.asarray(getattr(b, k))[0]) for k in ("sigma", "bound", "mean_v", "predicted")}
+    get = b.__getitem__ if isinstance(b, dict) else (lambda k: getattr(b, k))
+    return {k: float(np.asarray(get(k), dtype=float).ravel()[0])
+            for k in ("sigma", "bound", "mean_v", "predicted")}
 
 
 # ------------------------------------------------------------------- output --
