@@ -275,13 +275,14 @@ def _f(v: Any, fmt: str = "{:.5g}") -> str:
 def write_markdown(path: pathlib.Path, args: argparse.Namespace, version: str,
                    run_list: Sequence[Run], outcomes: Dict[str, Outcome],
                    bounds: Dict[str, Outcome], extra_figures: Sequence[str],
-                   wall: float) -> None:
+                   wall: float, cpu: float, load: float) -> None:
     L: List[str] = []
     L.append("# quadrs: the report's results on scenario S1\n")
     L.append(f"Command: `python examples/report.py --out {args.out} --duration {args.duration:g}"
              f" --seed {args.seed} --horizon {args.horizon}`  ")
     L.append(f"quadrs {version}, Python {platform.python_version()}, {os.cpu_count()} cores, "
-             f"{args.workers} workers; wall time {wall:.1f} s; "
+             f"{args.workers} workers; wall time {wall:.1f} s, CPU time {cpu:.1f} s, "
+             f"1-min load average at the start {load:.1f}; "
              f"{_dt.datetime.now().strftime('%Y-%m-%d %H:%M')}.\n")
     L.append("S1: figure-8 (A = 20 m, w = 2 pi/20, tau = 10 s), wind F_x = 5 sin(2 pi t/50) N, "
              f"seed {args.seed}, control at 50 Hz, plant RK4 at 1 ms, rotor limits 0.25x-1.75x "
@@ -319,6 +320,10 @@ def write_markdown(path: pathlib.Path, args: argparse.Namespace, version: str,
                  f"| {_f(s['rpm_min'], '{:.0f}')} - {_f(s['rpm_max'], '{:.0f}')} "
                  f"| {_f(s['compute_median'] * 1e3, '{:.4f}')} / {_f(s['compute_max'] * 1e3, '{:.3f}')} "
                  f"| {s['over_20ms']} | {_f(s['wind_est_rms'], '{:.3f}')} | {_f(s['fallbacks'], '{}')} |")
+    L.append(f"\nCompute time is measured per control step inside the Rust loop while "
+             f"{args.workers} tasks share the machine (load average {load:.1f} at the start): "
+             "it is inflated by contention. For clean numbers use `--workers 1` on an idle "
+             "machine, or the criterion benches.")
     skipped = [(r, outcomes[r.key].note) for r in run_list if outcomes[r.key].result is None]
     if skipped:
         L.append("\n### Skipped runs\n")
@@ -403,7 +408,8 @@ def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parse_args(argv)
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     quadrs, plot = load_quadrs()
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -492,14 +498,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         except ValueError as e:
             print(f"report.py: overlay bound plot failed: {e}", file=sys.stderr)
 
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     version = getattr(quadrs, "__version__", "?")
     write_markdown(out / "results.md", args, version, run_list, outcomes, bounds,
-                   extra_figures, wall)
+                   extra_figures, wall, cpu, load)
     js = {
         "quadrs_version": version,
         "args": vars(args),
         "wall_time_s": wall,
+        "cpu_time_s": cpu,
+        "load_average_start": load,
         "runs": {r.key: {"label": r.label, "controller": r.controller, "options": r.options,
                          "report_table": r.table, "report_mse": r.report_mse,
                          "metrics": outcomes[r.key].result, "note": outcomes[r.key].note}

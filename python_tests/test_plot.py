@@ -1,7 +1,8 @@
 """quadrs.plot on synthetic results built here with numpy (independent of the bindings).
 
-If the compiled package is not installed, plot.py is loaded straight from its file,
-so these tests run with only numpy + matplotlib.
+plot.py imports nothing from the extension, so it is loaded straight from the source
+tree: these tests check the code in the tree (not an older installed copy) and need
+only numpy + matplotlib.
 """
 
 import importlib.util
@@ -21,12 +22,9 @@ _PLOT_PY = (
     pathlib.Path(__file__).resolve().parents[1] / "crates" / "quad-py" / "python" / "quadrs" / "plot.py"
 )
 
-try:
-    from quadrs import plot as qp
-except ImportError:  # bindings not built: use the pure-Python module directly
-    _spec = importlib.util.spec_from_file_location("quadrs_plot_standalone", _PLOT_PY)
-    qp = importlib.util.module_from_spec(_spec)
-    _spec.loader.exec_module(qp)
+_spec = importlib.util.spec_from_file_location("quadrs_plot_source", _PLOT_PY)
+qp = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(qp)
 
 HOVER_RPM = math.sqrt(0.468 * 9.81 / 4 / 2.98e-3) * 60 / (2 * math.pi)
 

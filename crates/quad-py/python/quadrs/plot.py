@@ -327,7 +327,7 @@ def plot_rpm(
     ax.set_xlabel("t (s)")
     ax.set_ylabel("rotor speed (rpm)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize="small", ncol=3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize="small", ncol=6)
     ax.set_title(_title(result, "rotor speeds", title))
     return fig
 
@@ -336,7 +336,7 @@ def plot_wind(result: Any, *, title: Optional[str] = None) -> Figure:
     """Estimated against true wind force per axis (report Fig. 6.6).
 
     Three stacked axes: F_x, F_y, F_z (N) over t (s); the title gives the RMS
-    estimation error per axis (N) over the whole run.
+    estimation error per axis (N) over the whole run (also when ``title`` is given).
 
     Args:
         result: a run result (``t``, ``wind``, ``wind_est``).
@@ -363,16 +363,14 @@ def plot_wind(result: Any, *, title: Optional[str] = None) -> Figure:
     fig = Figure(figsize=(10.0, 7.0), layout="constrained")
     axs = fig.subplots(3, 1, sharex=True)
     for i, ax in enumerate(axs):
-        ax.plot(t, wind[:, i], color="black", linewidth=1.2, label="true")
-        ax.plot(t, est[:, i], color="tab:orange", linewidth=1.0, label="estimate")
+        ax.plot(t, est[:, i], color="tab:orange", linewidth=0.8, alpha=0.8, label="estimate")
+        ax.plot(t, wind[:, i], color="black", linewidth=1.5, label="true")
         ax.set_ylabel(f"F_{_AXES[i]} (N)")
         ax.grid(True, alpha=0.3)
     axs[0].legend(loc="upper right", fontsize="small")
     axs[-1].set_xlabel("t (s)")
-    base = _title(result, "wind force estimate", title)
-    if title is None:
-        base += "  (RMS error x/y/z: " + ", ".join(f"{v:.3f}" for v in rms) + " N)"
-    fig.suptitle(base)
+    fig.suptitle(_title(result, "wind force estimate", title)
+                 + "  (RMS error x/y/z: " + ", ".join(f"{v:.3f}" for v in rms) + " N)")
     return fig
 
 
@@ -387,6 +385,8 @@ def plot_solve_time(
     Times are shown in ms; the deadline (default 20 ms, the 50 Hz control period
     of the report) is a red line, the median a dotted line. Steps that took no
     measurable time (0 s) are drawn at 1 ns so that the log axis can show them.
+    The title gives the median, the maximum and the number of steps over the
+    deadline.
 
     Args:
         result: a run result (``t``, ``compute_time`` in s, each >= 0).
@@ -419,10 +419,9 @@ def plot_solve_time(
     ax.set_ylabel("compute time per step (ms)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="upper right", fontsize="small")
-    base = _title(result, "controller compute time", title)
-    if title is None:
-        base += f"  (median {med:.3g} ms, max {worst:.3g} ms, {over} over deadline)"
-    ax.set_title(base)
+    ax.set_title(_title(result, "controller compute time", title)
+                 + f"\n(median {med:.3g} ms, max {worst:.3g} ms, {over} of {len(ct)} steps over "
+                 f"the deadline)")
     return fig
 
 
