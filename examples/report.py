@@ -251,16 +251,23 @@ def simulate_task(quadrs: Any, run: Run, duration: float, seed: int) -> Any:
 def bound_task(quadrs: Any, ctrl: str, options: Dict[str, Any], sigma: float,
                duration: float, seed: int) -> Dict[str, float]:
     """One sweep point (the Rust sweep runs its points one after another with the
-    same seed, so splitting it per sigma gives the same numbers, in parallel)."""
+    same seed, so splitting it per sigma gives the same numbers, in parallel).
+
+    If this build's ultimate_bound takes no controller options, the controller's
+    defaults are used and ``options_dropped`` says so."""
+    dropped = False
     try:
         b = quadrs.ultimate_bound(ctrl, [sigma], duration=duration, seed=seed, **options)
     except TypeError:
         if not options:
             raise
         b = quadrs.ultimate_bound(ctrl, [sigma], duration=duration, seed=seed)
+        dropped = True
     get = b.__getitem__ if isinstance(b, dict) else (lambda k: getattr(b, k))
-    return {k: float(np.asarray(get(k), dtype=float).ravel()[0])
-            for k in ("sigma", "bound", "mean_v", "predicted")}
+    out: Dict[str, Any] = {k: float(np.asarray(get(k), dtype=float).ravel()[0])
+                           for k in ("sigma", "bound", "mean_v", "predicted")}
+    out["options_dropped"] = dropped
+    return out
 
 
 # ------------------------------------------------------------------- output --
@@ -361,6 +368,8 @@ def write_markdown(path: pathlib.Path, args: argparse.Namespace, version: str,
     for c, o in bounds.items():
         if o.result is None:
             L.append(f"- {c}: skipped: {o.note}")
+        elif o.note:
+            L.append(f"- {c}: {o.note}")
 
     L.append("\n## Figures\n")
     for run in run_list:
@@ -480,6 +489,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         cols = {k: [pts[i][k] for i in range(len(sigmas))] for k in
                 ("sigma", "bound", "mean_v", "predicted")}
         bounds[ctrl].result = cols
+        opts = next(o for c, o, _ in bound_controllers(args.horizon) if c == ctrl)
+        if any(pts[i]["options_dropped"] for i in pts):
+            bounds[ctrl].note = (f"run with the controller's default settings: this build's "
+                                 f"quadrs.ultimate_bound takes no controller options ({opts})")
     done = {c: o.result for c, o in bounds.items() if o.result is not None}
     extra_figures: List[str] = []
     for c, b in done.items():

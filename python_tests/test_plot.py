@@ -233,3 +233,61 @@ def test_bad_bound_results():
         qp.plot_ultimate_bound({})
     with pytest.raises(ValueError, match="has no `sigma`"):
         qp.plot_ultimate_bound(object())
+
+
+# ------------------------------------------- with the bindings (from branch py) --
+
+
+@pytest.fixture(scope="module")
+def quadrs_mod():
+    return pytest.importorskip("quadrs")
+
+
+@pytest.fixture(scope="module")
+def run(quadrs_mod):
+    name = "andi" if "andi" in quadrs_mod.available_controllers() else "open_loop"
+    return quadrs_mod.simulate(name, duration=6.0)
+
+
+@pytest.mark.parametrize("fn", RUN_PLOTS, ids=lambda f: f.__name__)
+def test_plot_a_real_run(quadrs_mod, run, fn, tmp_path):
+    if fn is qp.plot_wind and run.wind_est is None:
+        pytest.skip("needs an estimating controller")
+    _save(fn(run), tmp_path / f"{fn.__name__}.png")
+    _save(fn(run.to_dict()), tmp_path / f"{fn.__name__}_dict.png")
+
+
+def test_plot_wind_without_estimate(quadrs_mod):
+    with pytest.raises(ValueError, match="estimates no wind"):
+        qp.plot_wind(quadrs_mod.simulate("open_loop", duration=0.5))
+
+
+def test_plot_real_ultimate_bound(quadrs_mod, tmp_path):
+    if not hasattr(quadrs_mod, "ultimate_bound"):
+        pytest.skip("this build has no ultimate_bound")
+    b = quadrs_mod.ultimate_bound("lqr", [0.005, 0.02], duration=6.0, settle=2.0)
+    _save(qp.plot_ultimate_bound(b), tmp_path / "b.png")
+
+
+def test_plot_all_names():
+    assert qp.__all__ and all(
+        n.startswith("plot_") and callable(getattr(qp, n)) for n in qp.__all__
+    )
+
+
+def test_ultimate_bound_lqr_matches_linear_theory(quadrs_mod):
+    """For the LQR, mean V agrees with trace(P S) within a few tens of percent, and V
+    scales with sigma^2."""
+    if not hasattr(quadrs_mod, "ultimate_bound"):
+        pytest.skip("this build has no ultimate_bound")
+    b = quadrs_mod.ultimate_bound("lqr", [0.01, 0.04], duration=30.0)
+    assert b.bound.shape == b.mean_v.shape == b.predicted.shape == (2,)
+    np.testing.assert_allclose(b.mean_v, b.predicted, rtol=0.35)
+    assert 10 < b.mean_v[1] / b.mean_v[0] < 22  # (0.04 / 0.01)^2 = 16
+    assert np.all(b.bound >= b.mean_v)
+    with pytest.raises(ValueError, match="`sigmas`"):
+        quadrs_mod.ultimate_bound("lqr", [])
+    with pytest.raises(ValueError, match="`sigmas`"):
+        quadrs_mod.ultimate_bound("lqr", [-0.1])
+    with pytest.raises(ValueError, match="controller 'pid'"):
+        quadrs_mod.ultimate_bound("pid", [0.01])

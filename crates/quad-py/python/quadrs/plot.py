@@ -48,8 +48,7 @@ __all__ = [
     "plot_wind",
     "plot_solve_time",
     "plot_ultimate_bound",
-    "hover_rpm",
-]
+]  # plus the helper hover_rpm()
 
 # Report Table 3.1 (also quadrs.Params() defaults).
 _MASS = 0.468  # kg
@@ -459,7 +458,8 @@ def plot_ultimate_bound(bound_result: Any, *, title: Optional[str] = None) -> Fi
             ``sigma`` (N), ``bound``, ``mean_v``, optional ``predicted``; all (k,)
             and > 0), or a mapping ``{label: result}`` to overlay several
             controllers.
-        title: figure title.
+        title: figure title; default names the controller (``controller``
+            attribute) of a single result.
 
     Returns:
         The figure (one log-log axes).
@@ -495,5 +495,8 @@ def plot_ultimate_bound(bound_result: Any, *, title: Optional[str] = None) -> Fi
     ax.set_ylabel("V(e) = e^T P e (-)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="small")
-    ax.set_title(title if title is not None else "Ultimate bound under Gaussian force noise")
+    if title is None:
+        name = _name(items[0][1]) if len(items) == 1 else ""
+        title = (f"{name.upper()}: " if name else "") + "ultimate bound under Gaussian force noise"
+    ax.set_title(title)
     return fig
