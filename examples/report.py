@@ -344,7 +344,10 @@ def write_markdown(path: pathlib.Path, args: argparse.Namespace, version: str,
              "report's open-loop A is not Hurwitz, so its Lyapunov equation has no solution). "
              "bound = sup V after the transient, mean = simulated mean of V, predicted = "
              "trace(P S) from the stationary covariance S (linear theory); V ~ sigma^2 is "
-             "expected. MPC is swept with control + state constraints (report Fig. 4.10).\n")
+             "expected. MPC is swept with control + state constraints (report Fig. 4.10). "
+             "ANDI flies on the S1 sensor measurements (the others on the true state), and "
+             "trace(P S) counts only the force noise: a mean V of ANDI that stays flat as "
+             "sigma falls is the floor set by the sensor noise, not by the force noise.\n")
     done = {c: o for c, o in bounds.items() if o.result is not None}
     if done:
         L.append("| controller | sigma (N) | bound sup V | mean V | predicted trace(P S) "
