@@ -304,12 +304,12 @@ def write_markdown(path: pathlib.Path, args: argparse.Namespace, version: str,
         o = outcomes[run.key]
         rep = run.report_mse
         if o.result is None:
-            L.append(f"| {run.label} | {run.table} | skipped | {rep[0]:g} | skipped | {rep[1]:g} "
-                     f"| skipped | {rep[2]:g} |")
+            L.append(f"| {run.label} | {run.table} | skipped | {rep[0]} | skipped | {rep[1]} "
+                     f"| skipped | {rep[2]} |")
             continue
         m = o.result["mse"]
-        L.append(f"| {run.label} | {run.table} | {_f(m[0])} | {rep[0]:g} | {_f(m[1])} | {rep[1]:g} "
-                 f"| {_f(m[2])} | {rep[2]:g} |")
+        L.append(f"| {run.label} | {run.table} | {_f(m[0])} | {rep[0]} | {_f(m[1])} | {rep[1]} "
+                 f"| {_f(m[2])} | {rep[2]} |")
     L.append("\n## Other metrics\n")
     L.append("| run | max error x / y / z (m) | saturation time (s) | max abs vz (m/s) "
              "| rotor speed range (rpm) | compute per step median / max (ms) | steps over 20 ms "
@@ -348,6 +348,8 @@ def write_markdown(path: pathlib.Path, args: argparse.Namespace, version: str,
              "ANDI flies on the S1 sensor measurements (the others on the true state), and "
              "trace(P S) counts only the force noise: a mean V of ANDI that stays flat as "
              "sigma falls is the floor set by the sensor noise, not by the force noise.\n")
+    if args.no_bound:
+        L.append("Skipped (`--no-bound`).")
     done = {c: o for c, o in bounds.items() if o.result is not None}
     if done:
         L.append("| controller | sigma (N) | bound sup V | mean V | predicted trace(P S) "
@@ -531,6 +533,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         "ultimate_bound": {c: {"result": o.result, "note": o.note} for c, o in bounds.items()},
     }
     (out / "results.json").write_text(json.dumps(js, indent=1))
+    md = (out / "results.md").read_text().splitlines()
+    start = md.index("## Per-axis MSE (m^2) beside the report")
+    end = md.index("## Other metrics")
+    print("\n".join(md[start:end]).rstrip() + "\n")
     n_ok = sum(o.result is not None for o in outcomes.values())
     print(f"report.py: {n_ok}/{len(run_list)} runs, "
           f"{len(done)}/{len(bounds)} bound sweeps, wall {wall:.1f} s -> {out / 'results.md'}")

@@ -24,7 +24,7 @@ LABELS = {
     "ndi": "| NDI | 5.1 |",
     "andi": "| ANDI (NDI + UKF wind) | 6.1 |",
 }
-REPORT_NUMBERS = ["6.59534", "1.84855", "2.79725", "0.41897", "0.60671"]
+REPORT_NUMBERS = ["6.59534", "4.5934", "1.84855", "2.797246", "0.41897", "0.60671", "0.29701"]
 FIGS = ("tracking", "velocities", "trajectory_3d", "rpm", "solve_time")
 
 
@@ -137,6 +137,14 @@ def test_report_skips_what_the_build_lacks(tmp_path, fake_env):
     assert "quadrs.ultimate_bound is not in this build" in md
     assert js["runs"]["andi"]["metrics"]["wind_est_rms"] == pytest.approx(0.1 * 3**0.5)
     assert not (out / "ndi_tracking.png").exists()
+    assert "| LQR (saturated) | 4.1 (LQR) |" in p.stdout  # the MSE table is printed too
+
+
+def test_report_no_bound(tmp_path, fake_env):
+    out = tmp_path / "rep"
+    run_report(out, "--duration", "1", "--no-bound", "--dpi", "30", env=fake_env)
+    md, js = check_tables(out)
+    assert "Skipped (`--no-bound`)" in md and js["ultimate_bound"] == {}
 
 
 def test_report_bad_arguments(tmp_path, fake_env):
