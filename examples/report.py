@@ -298,7 +298,8 @@ def write_markdown(path: pathlib.Path, args: argparse.Namespace, version: str,
         L.append(f"\n**Note:** runs are {args.duration:g} s long, not the report's 100 s: "
                  "the MSE columns are not comparable with the report's.")
     L.append("\n## Per-axis MSE (m^2) beside the report\n")
-    L.append("| run | report table | x quadrs | x report | y quadrs | y report | z quadrs | z report |")
+    L.append("| run | report table | x quadrs | x report | y quadrs | y report "
+             "| z quadrs | z report |")
     L.append("|---|---|---:|---:|---:|---:|---:|---:|")
     for run in run_list:
         o = outcomes[run.key]
@@ -325,8 +326,10 @@ def write_markdown(path: pathlib.Path, args: argparse.Namespace, version: str,
         L.append(f"| {run.label}{div} | {me} | {_f(s['saturation_time'], '{:.2f}')} "
                  f"| {_f(s['max_abs_vz'], '{:.3f}')} "
                  f"| {_f(s['rpm_min'], '{:.0f}')} - {_f(s['rpm_max'], '{:.0f}')} "
-                 f"| {_f(s['compute_median'] * 1e3, '{:.4f}')} / {_f(s['compute_max'] * 1e3, '{:.3f}')} "
-                 f"| {s['over_20ms']} | {_f(s['wind_est_rms'], '{:.3f}')} | {_f(s['fallbacks'], '{}')} |")
+                 f"| {_f(s['compute_median'] * 1e3, '{:.4f}')} "
+                 f"/ {_f(s['compute_max'] * 1e3, '{:.3f}')} "
+                 f"| {s['over_20ms']} | {_f(s['wind_est_rms'], '{:.3f}')} "
+                 f"| {_f(s['fallbacks'], '{}')} |")
     L.append(f"\nCompute time is measured per control step inside the Rust loop while "
              f"{args.workers} tasks share the machine (load average {load:.1f} at the start): "
              "it is inflated by contention. For clean numbers use `--workers 1` on an idle "

@@ -18,8 +18,8 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-_PLOT_PY = (
-    pathlib.Path(__file__).resolve().parents[1] / "crates" / "quad-py" / "python" / "quadrs" / "plot.py"
+_PLOT_PY = pathlib.Path(__file__).resolve().parents[1].joinpath(
+    "crates", "quad-py", "python", "quadrs", "plot.py"
 )
 
 _spec = importlib.util.spec_from_file_location("quadrs_plot_source", _PLOT_PY)
