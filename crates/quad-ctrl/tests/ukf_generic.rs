@@ -62,6 +62,18 @@ impl MeasurementModel<N, M> for LinearObs {
     }
 }
 
+/// The same model, declaring its linearity (closed-form update path).
+struct DeclaredLinearObs(SMatrix<f64, M, N>);
+
+impl MeasurementModel<N, M> for DeclaredLinearObs {
+    fn measure(&self, x: &V) -> SVector<f64, M> {
+        self.0 * x
+    }
+    fn linear_map(&self) -> Option<SMatrix<f64, M, N>> {
+        Some(self.0)
+    }
+}
+
 fn h() -> SMatrix<f64, M, N> {
     #[rustfmt::skip]
     let h = SMatrix::<f64, M, N>::new(
@@ -128,6 +140,7 @@ fn ukf_equals_kalman_filter_on_linear_gaussian_system() {
     let x0 = V::new(1.0, -2.0, 0.5, 0.1);
     for sp in variants() {
         let mut ukf = Ukf::new(x0, Covariance::new(p0).unwrap(), sp).unwrap();
+        let mut lin = ukf.clone();
         let mut kf = Kf { x: x0, p: p0 };
         let qc = Covariance::new(q).unwrap();
         let rc = Covariance::new(r).unwrap();
@@ -138,7 +151,11 @@ fn ukf_equals_kalman_filter_on_linear_gaussian_system() {
             kf.predict(&sys, &u, &q);
             let y = SVector::<f64, M>::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal));
             ukf.update(&LinearObs(hm), &y, &rc).unwrap();
+            lin.predict(&sys, &u, 0.1, &qc).unwrap();
+            lin.update(&DeclaredLinearObs(hm), &y, &rc).unwrap();
             kf.update(&hm, &y, &r);
+            assert!((lin.state() - kf.x).amax() < 1e-10);
+            assert!((lin.covariance() - kf.p).amax() < 1e-10 * kf.p.amax());
             let dx = (ukf.state() - kf.x).amax();
             let dp = (ukf.covariance() - kf.p).amax() / kf.p.amax();
             assert!(dx < 1e-10, "{sp:?} step {k}: state differs by {dx}");
@@ -247,8 +264,8 @@ fn unscented_transform_of_1d_polynomials_matches_gaussian_moments() {
             },
         ];
         for sp in exact4 {
-            let (ym, yv, _) =
-                unscented_transform(&m, &p, &sp, |x| Vector1::new(x[0] * x[0])).unwrap();
+            let t = unscented_transform(&m, &p, &sp, |x| Vector1::new(x[0] * x[0])).unwrap();
+            let (ym, yv) = (t.mean, t.cov);
             assert!((ym[0] - (mu * mu + s2)).abs() < 1e-12, "{sp:?}");
             let var = 4.0 * mu * mu * s2 + 2.0 * s2 * s2;
             assert!(
@@ -259,16 +276,18 @@ fn unscented_transform_of_1d_polynomials_matches_gaussian_moments() {
         }
         // any symmetric set: cubic mean exact
         for sp in variants().into_iter().filter(|sp| sp.weights(1).is_ok()) {
-            let (ym, _, _) =
-                unscented_transform(&m, &p, &sp, |x| Vector1::new(x[0].powi(3))).unwrap();
+            let ym = unscented_transform(&m, &p, &sp, |x| Vector1::new(x[0].powi(3)))
+                .unwrap()
+                .mean;
             let e3 = mu.powi(3) + 3.0 * mu * s2;
             assert!((ym[0] - e3).abs() < 1e-10 * e3.abs().max(1.0), "{sp:?}");
         }
         // n + kappa = 3 matches Cov(x, x^3), which needs E[d^4] = 3 s^4
-        let (_, _, pxy) = unscented_transform(&m, &p, &SigmaPoints::Kappa { kappa: 2.0 }, |x| {
+        let pxy = unscented_transform(&m, &p, &SigmaPoints::Kappa { kappa: 2.0 }, |x| {
             Vector1::new(x[0].powi(3))
         })
-        .unwrap();
+        .unwrap()
+        .cross;
         let c = 3.0 * mu * mu * s2 + 3.0 * s2 * s2;
         assert!((pxy[(0, 0)] - c).abs() < 1e-10 * c.max(1.0));
     }
@@ -301,7 +320,8 @@ fn unscented_transform_of_3d_quadratic_and_cubic_maps_matches_closed_form() {
             + 3.0 * mu[2] * p[(2, 2)];
         let cxq = 2.0 * p * a * mu;
         for sp in variants() {
-            let (ym, _, pxy) = unscented_transform(&mu, &p, &sp, f).unwrap();
+            let t = unscented_transform(&mu, &p, &sp, f).unwrap();
+            let (ym, pxy) = (t.mean, t.cross);
             let want = SVector::<f64, 3>::new(e0, e1, e2);
             assert!(
                 (ym - want).amax() < 1e-10 * want.amax().max(1.0),
@@ -348,7 +368,7 @@ fn non_finite_inputs_and_measurements_are_rejected_with_state_unchanged() {
     assert_eq!(e, Err(CtrlError::NonFiniteObservation { what: "input" }));
     assert_eq!(ukf, before);
     let e = ukf.predict(&Ident { nan: true }, &1.0, 0.1, &q);
-    assert!(matches!(e, Err(CtrlError::NonFiniteObservation { .. })));
+    assert!(matches!(e, Err(CtrlError::Numerical { .. })));
     assert_eq!(ukf, before);
     for dt in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         let e = ukf.predict(&Ident { nan: false }, &1.0, dt, &q);

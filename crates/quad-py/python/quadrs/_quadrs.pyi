@@ -1,0 +1,356 @@
+"""Type stubs of the extension module ``quadrs._quadrs`` (checked against the runtime
+by python_tests/test_stubs.py)."""
+
+from os import PathLike
+from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from typing_extensions import final
+
+__version__: str
+__all__ = [
+    "Andi",
+    "BoundResult",
+    "Lqr",
+    "Mpc",
+    "Ndi",
+    "Params",
+    "SimResult",
+    "WindUkf",
+    "__version__",
+    "available_controllers",
+    "discretize",
+    "dynamics",
+    "figure8",
+    "linearize_hover",
+    "observability_rank",
+    "rk4_step",
+    "simulate",
+    "simulate_many",
+    "ultimate_bound",
+]
+
+_F64 = NDArray[np.float64]
+_Wind = Literal["none", "sine", "band", "noise"]
+
+@final
+class Params:
+    """Physical parameters (SI), defaults = report Table 3.1; setters validate."""
+
+    def __new__(
+        cls,
+        *,
+        mass: Optional[float] = None,
+        arm: Optional[float] = None,
+        ix: Optional[float] = None,
+        iy: Optional[float] = None,
+        iz: Optional[float] = None,
+        kf: Optional[float] = None,
+        km: Optional[float] = None,
+        drag: Optional[float] = None,
+        g: Optional[float] = None,
+    ) -> "Params": ...
+    @property
+    def mass(self) -> float:
+        """Mass (kg)."""
+    @mass.setter
+    def mass(self, value: float) -> None: ...
+    @property
+    def arm(self) -> float:
+        """Arm length (m)."""
+    @arm.setter
+    def arm(self, value: float) -> None: ...
+    @property
+    def ix(self) -> float:
+        """Inertia about body x (kg m^2)."""
+    @ix.setter
+    def ix(self, value: float) -> None: ...
+    @property
+    def iy(self) -> float:
+        """Inertia about body y (kg m^2)."""
+    @iy.setter
+    def iy(self, value: float) -> None: ...
+    @property
+    def iz(self) -> float:
+        """Inertia about body z (kg m^2)."""
+    @iz.setter
+    def iz(self, value: float) -> None: ...
+    @property
+    def kf(self) -> float:
+        """Thrust coefficient, f = kf w^2 (N s^2/rad^2)."""
+    @kf.setter
+    def kf(self, value: float) -> None: ...
+    @property
+    def km(self) -> float:
+        """Drag-moment coefficient, tau = km w^2 (N m s^2/rad^2)."""
+    @km.setter
+    def km(self, value: float) -> None: ...
+    @property
+    def drag(self) -> float:
+        """Linear translational drag (N s/m)."""
+    @drag.setter
+    def drag(self, value: float) -> None: ...
+    @property
+    def g(self) -> float:
+        """Gravitational acceleration (m/s^2)."""
+    @g.setter
+    def g(self, value: float) -> None: ...
+    @property
+    def hover_thrust(self) -> float:
+        """Per-rotor thrust at hover, m g / 4 (N)."""
+    def to_dict(self) -> Dict[str, float]: ...
+    def __eq__(self, other: object, /) -> bool: ...
+
+@final
+class SimResult:
+    """Log of a closed-loop run, one row per control step."""
+
+    @property
+    def controller(self) -> str: ...
+    @property
+    def t(self) -> _F64:
+        """(n,) time (s)."""
+    @property
+    def x(self) -> _F64:
+        """(n, 12) true state."""
+    @property
+    def x_ref(self) -> _F64:
+        """(n, 12) reference state (position, velocity, yaw)."""
+    @property
+    def u(self) -> _F64:
+        """(n, 4) applied rotor thrusts (N)."""
+    @property
+    def rpm(self) -> _F64:
+        """(n, 4) rotor speeds (rpm)."""
+    @property
+    def wind(self) -> _F64:
+        """(n, 3) true wind force (N)."""
+    @property
+    def wind_est(self) -> Optional[_F64]:
+        """(n, 3) estimated wind force (N), None if the controller estimates none."""
+    @property
+    def saturated(self) -> NDArray[np.bool_]:
+        """(n,) whether a rotor command was clamped."""
+    @property
+    def compute_time(self) -> _F64:
+        """(n,) controller compute time per step (s)."""
+    @property
+    def mse(self) -> _F64:
+        """(3,) per-axis mean-square position error (m^2)."""
+    @property
+    def metrics(self) -> Dict[str, Any]: ...
+    @property
+    def diverged(self) -> bool: ...
+    def to_dict(self) -> Dict[str, Any]: ...
+    def save_npz(self, path: Union[str, "PathLike[str]"]) -> None: ...
+    def save_csv(self, path: Union[str, "PathLike[str]"]) -> None: ...
+    def __len__(self) -> int: ...
+
+def dynamics(
+    x: ArrayLike,
+    u: ArrayLike,
+    wind: Optional[ArrayLike] = None,
+    params: Optional[Params] = None,
+) -> _F64:
+    """State derivative (12,) for state x (12,), thrusts u (4,) N, wind force (3,) N."""
+
+def rk4_step(
+    x: ArrayLike,
+    u: ArrayLike,
+    dt: float,
+    wind: Optional[ArrayLike] = None,
+    params: Optional[Params] = None,
+) -> _F64:
+    """One RK4 step of dt seconds (12,)."""
+
+def figure8(
+    t: float,
+    amplitude: float = 20.0,
+    omega: float = 0.3141592653589793,
+    tau: float = 10.0,
+) -> Tuple[_F64, _F64, _F64]:
+    """(pos m, vel m/s, acc m/s^2) of the report's figure-8 at t (s)."""
+
+def linearize_hover(params: Optional[Params] = None, yaw: float = 0.0) -> Tuple[_F64, _F64]:
+    """Continuous-time (A (12,12), B (12,4)) at hover."""
+
+def discretize(A: ArrayLike, B: ArrayLike, dt: float) -> Tuple[_F64, _F64]:
+    """Zero-order hold at dt (s): (Ad, Bd)."""
+
+def simulate(
+    controller: str,
+    duration: float = 100.0,
+    wind: _Wind = "sine",
+    seed: int = 0,
+    control_rate: float = 50.0,
+    **options: Any,
+) -> SimResult:
+    """Closed-loop run of `controller` on scenario S1 or a variant, GIL released.
+
+    Scenario options: params, controller_params (Params), x0 (12,), plant_dt (s),
+    reference ("figure8" or a hover point (3,)), sensor_noise (None/bool/dict),
+    noise_sigma (N), band_rms (3,) N, band_cutoff (Hz). Others go to the controller.
+    """
+
+def simulate_many(
+    configs: Sequence[Mapping[str, Any]], workers: Optional[int] = None
+) -> List[SimResult]:
+    """Run many simulate() configurations in parallel, results in order."""
+
+def available_controllers() -> List[str]:
+    """Controller names this build can run."""
+
+def observability_rank(
+    measurement: Literal["report", "full"], params: Optional[Params] = None
+) -> int:
+    """Observability rank (of 15) of the wind-augmented hover model for a measurement set."""
+
+_Reference = Union[Literal["figure8"], Sequence[float], None]
+
+@final
+class Lqr:
+    """Discrete LQR with saturation (report weights by default)."""
+
+    def __new__(
+        cls,
+        dt: float = 0.02,
+        reference: _Reference = "figure8",
+        params: Optional[Params] = None,
+        q: Optional[ArrayLike] = None,
+        r: Optional[ArrayLike] = None,
+    ) -> "Lqr": ...
+    def control(self, x: ArrayLike, t: float) -> _F64:
+        """Rotor thrusts (4,) N for the true state x (12,) at t (s)."""
+    @property
+    def gain(self) -> _F64:
+        """K (4, 12)."""
+    @property
+    def cost_to_go(self) -> _F64:
+        """DARE solution P (12, 12)."""
+    def reset(self) -> None: ...
+
+@final
+class Ndi:
+    """Nonlinear dynamic inversion (report ch. 5) on the true state."""
+
+    def __new__(
+        cls,
+        dt: float = 0.02,
+        reference: _Reference = "figure8",
+        params: Optional[Params] = None,
+        **gains: Any,
+    ) -> "Ndi": ...
+    def control(self, x: ArrayLike, t: float) -> _F64:
+        """Rotor thrusts (4,) N for the true state x (12,) at t (s)."""
+    def reset(self) -> None: ...
+
+@final
+class Andi:
+    """Adaptive NDI: NDI on the wind UKF's estimates with wind compensation."""
+
+    def __new__(
+        cls,
+        dt: float = 0.02,
+        reference: _Reference = "figure8",
+        params: Optional[Params] = None,
+        measurement: Literal["full", "report"] = "full",
+        wind_compensation: bool = True,
+        **gains: Any,
+    ) -> "Andi": ...
+    def control(self, y: ArrayLike, t: float, last_input: Optional[ArrayLike] = None) -> _F64:
+        """Rotor thrusts (4,) N from the measurement y (12,) at t (s)."""
+    @property
+    def wind_estimate(self) -> _F64:
+        """Estimated wind force (3,) N."""
+    @property
+    def state_estimate(self) -> _F64:
+        """Estimated state (12,)."""
+    def reset(self) -> None: ...
+
+@final
+class Mpc:
+    """Constrained linear MPC on Clarabel, QP built once, updated in place."""
+
+    def __new__(
+        cls,
+        horizon: int = 50,
+        dt: float = 0.02,
+        state_constraints: bool = True,
+        reference: _Reference = "figure8",
+        params: Optional[Params] = None,
+        **options: Any,
+    ) -> "Mpc": ...
+    def control(self, x: ArrayLike, t: float) -> _F64:
+        """Rotor thrusts (4,) N for the true state x (12,) at t (s); GIL released."""
+    @property
+    def last_solve_time(self) -> float:
+        """Wall time of the last QP solve (s)."""
+    @property
+    def last_status(self) -> str:
+        """not_run | solved | fallback_shifted | fallback_lqr."""
+    @property
+    def status_counts(self) -> Dict[str, int]: ...
+    @property
+    def horizon(self) -> int: ...
+    def reset(self) -> None: ...
+
+@final
+class WindUkf:
+    """15-state UKF: quadrotor state plus wind force (report eq. 6.17)."""
+
+    def __new__(
+        cls,
+        dt: float = 0.02,
+        measurement: Literal["full", "report"] = "full",
+        params: Optional[Params] = None,
+        x0: Optional[ArrayLike] = None,
+    ) -> "WindUkf": ...
+    def predict(self, u: ArrayLike, dt: Optional[float] = None) -> None:
+        """Propagate with thrusts u (4,) N over dt (s, default the filter period)."""
+    def update(self, y: ArrayLike) -> None:
+        """Correct with the measurement y (12,)."""
+    @property
+    def state(self) -> _F64:
+        """(15,) state then wind force (N)."""
+    @property
+    def covariance(self) -> _F64:
+        """(15, 15)."""
+    @property
+    def wind(self) -> _F64:
+        """(3,) N."""
+
+@final
+class BoundResult:
+    """Ultimate-bound sweep result, one entry per sigma."""
+
+    @property
+    def sigma(self) -> _F64:
+        """(k,) noise sigma (N)."""
+    @property
+    def bound(self) -> _F64:
+        """(k,) supremum of V after the transient."""
+    @property
+    def mean_v(self) -> _F64:
+        """(k,) mean of V after the transient."""
+    @property
+    def predicted(self) -> _F64:
+        """(k,) linear-theory trace(P S)."""
+    @property
+    def p(self) -> _F64:
+        """(12, 12) Lyapunov matrix."""
+    @property
+    def a_cl(self) -> _F64:
+        """(12, 12) sampled closed-loop matrix."""
+    @property
+    def controller(self) -> str: ...
+
+def ultimate_bound(
+    controller: str,
+    sigmas: Sequence[float],
+    duration: float = 60.0,
+    seed: int = 0,
+    hover: Optional[ArrayLike] = None,
+    settle: float = 5.0,
+) -> BoundResult:
+    """Ultimate-bound sweep over sigmas (N); GIL released."""
