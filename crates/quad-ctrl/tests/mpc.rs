@@ -350,9 +350,12 @@ fn first_move_matches_exact_active_set_solution() {
         ..Scenario::s1()
     };
     for state_constraints in [true, false] {
+        // Clarabel on every step: this test is about its accuracy (the fast path is
+        // checked against the same exact solution in tests/mpc_fastpath.rs)
         let settings = MpcSettings {
             horizon: 20,
             state_constraints,
+            fast_path: false,
             ..MpcSettings::default()
         };
         let mut mpc = Mpc::new(m, sc.reference, settings).unwrap();

@@ -28,6 +28,7 @@ pub use settings::{MpcSettings, MAX_HORIZON, REPORT_Q, REPORT_R};
 
 use crate::controller::{Controller, Observation};
 use crate::error::{check_obs, CtrlError};
+use crate::fastpath::{Constraint, FastMpc, FastOutcome, VzBound};
 use crate::linalg::dare;
 use crate::sim::reference_state;
 use clarabel::algebra::CscMatrix;
@@ -61,6 +62,55 @@ impl MpcStatus {
             Self::Solved => "solved",
             Self::FallbackShifted => "fallback_shifted",
             Self::FallbackLqr => "fallback_lqr",
+        }
+    }
+}
+
+/// Which solver produced a step's plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum SolvePath {
+    /// No step yet.
+    #[default]
+    None,
+    /// Fast path, unconstrained plan feasible (certified with zero multipliers).
+    Unconstrained,
+    /// Fast path, active-set plan certified by the KKT conditions.
+    ActiveSet,
+    /// Clarabel (the fast path declined or is off).
+    Clarabel,
+}
+
+impl SolvePath {
+    /// Lower-case name (`"none"`, `"unconstrained"`, `"active_set"`, `"clarabel"`).
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Unconstrained => "unconstrained",
+            Self::ActiveSet => "active_set",
+            Self::Clarabel => "clarabel",
+        }
+    }
+}
+
+/// How many steps each path answered (issue 5's per-run report).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PathCounts {
+    /// Steps answered by the unconstrained Riccati plan.
+    pub unconstrained: u64,
+    /// Steps answered by a certified active-set plan.
+    pub active_set: u64,
+    /// Steps on which Clarabel was called.
+    pub clarabel: u64,
+}
+
+impl PathCounts {
+    /// Share of steps answered by the fast path (0 when no step was taken).
+    pub fn fast_share(&self) -> f64 {
+        let n = self.unconstrained + self.active_set + self.clarabel;
+        if n == 0 {
+            0.0
+        } else {
+            (self.unconstrained + self.active_set) as f64 / n as f64
         }
     }
 }
@@ -158,6 +208,10 @@ pub struct Mpc {
     last_solver_status: SolverStatus,
     last_solve_time: f64,
     counts: StatusCounts,
+    /// The certified fast path (issue 5), ahead of Clarabel.
+    fast: FastMpc,
+    paths: PathCounts,
+    last_path: SolvePath,
 }
 
 impl std::fmt::Debug for Mpc {
@@ -194,6 +248,30 @@ impl Mpc {
         let h = p.hover_thrust();
         let qp = ClarabelQp::new(&settings, &ad, &bd, &sol.p, u_lo - h, u_hi - h)?;
         let plan = vec![0.0; qp.layout.n];
+        let vz = if !settings.state_constraints {
+            VzBound::None
+        } else if settings.vz_soft {
+            VzBound::Soft {
+                vz_max: settings.vz_max,
+                rho: settings.soft_penalty,
+            }
+        } else {
+            VzBound::Hard {
+                vz_max: settings.vz_max,
+            }
+        };
+        let fast = FastMpc::new(
+            &ad,
+            &bd,
+            &State::from_column_slice(&settings.q),
+            &Input::from_column_slice(&settings.r),
+            &sol.p,
+            settings.horizon,
+            u_lo - h,
+            u_hi - h,
+            vz,
+            settings.fast,
+        )?;
         Ok(Self {
             settings,
             model,
@@ -214,6 +292,9 @@ impl Mpc {
             last_solver_status: SolverStatus::Unsolved,
             last_solve_time: 0.0,
             counts: StatusCounts::default(),
+            fast,
+            paths: PathCounts::default(),
+            last_path: SolvePath::None,
         })
     }
 
@@ -223,15 +304,46 @@ impl Mpc {
         check_obs("state", x.as_slice())?;
         check_obs("time", &[t])?;
         let start = Instant::now();
-        // 1. The QP data of this step (reference preview in q, Ad x0 in b).
+        // 1. The QP data of this step (reference preview in q, Ad x0 in b; the same
+        //    references, relative to the same origin, for the fast path).
         let origin = self.write_qp(t, x);
-        // 2. Solve. (A certified fast path, issue 5, goes in front of Clarabel here: it
-        //    reads `qp_data()`, and on success stores its primal vector with `accept_plan`.)
+        // 2. The certified fast path: an unconstrained or active-set plan whose KKT
+        //    conditions hold is the QP's optimum; otherwise Clarabel solves.
+        if self.settings.fast_path {
+            let mut x0 = *x;
+            for i in 0..3 {
+                x0[i] -= origin[i];
+            }
+            match self.fast.solve(&x0) {
+                FastOutcome::Unconstrained => {
+                    self.paths.unconstrained += 1;
+                    self.last_path = SolvePath::Unconstrained;
+                    self.store_fast_plan();
+                    let u = self.accept_plan(origin);
+                    self.last_solve_time = start.elapsed().as_secs_f64();
+                    return Ok(u);
+                }
+                FastOutcome::ActiveSet { .. } => {
+                    self.paths.active_set += 1;
+                    self.last_path = SolvePath::ActiveSet;
+                    self.store_fast_plan();
+                    let u = self.accept_plan(origin);
+                    self.last_solve_time = start.elapsed().as_secs_f64();
+                    return Ok(u);
+                }
+                FastOutcome::Declined(_) => {}
+            }
+        }
         let status = self.qp.solve();
         self.last_solver_status = status;
+        self.paths.clarabel += 1;
+        self.last_path = SolvePath::Clarabel;
         let sol = &self.qp.solver.solution;
         let u = if status == SolverStatus::Solved && sol.x.iter().all(|v| v.is_finite()) {
             self.plan.copy_from_slice(&sol.x);
+            if self.settings.fast_path {
+                self.hand_active_set_to_fast_path();
+            }
             self.accept_plan(origin)
         } else {
             match status {
@@ -249,6 +361,70 @@ impl Mpc {
         };
         self.last_solve_time = start.elapsed().as_secs_f64();
         Ok(u)
+    }
+
+    /// Copy the fast path's plan into `self.plan` in the QP's variable layout
+    /// (`du_k`, `x_{k+1}` relative to the origin, scaled slack `w = rho sigma`).
+    fn store_fast_plan(&mut self) {
+        let l = self.qp.layout;
+        let us = self.fast.inputs();
+        let xs = self.fast.states();
+        for k in 0..l.horizon {
+            let iu = l.u(k);
+            self.plan[iu..iu + NU].copy_from_slice(us[k].as_slice());
+            let ix = l.x(k + 1);
+            self.plan[ix..ix + NX].copy_from_slice(xs[k + 1].as_slice());
+            if l.soft {
+                let excess = (xs[k + 1][5].abs() - self.settings.vz_max).max(0.0);
+                self.plan[l.sigma(k + 1)] = self.settings.soft_penalty * excess;
+            }
+        }
+    }
+
+    /// After a Clarabel solve, give its active set to the fast path as the next guess.
+    /// A row is active when its slack is below `ACTIVE_SLACK` and its multiplier exceeds
+    /// its slack; a soft bound whose slack variable is positive is relaxed.
+    fn hand_active_set_to_fast_path(&mut self) {
+        const ACTIVE_SLACK: f64 = 1e-7;
+        let l = self.qp.layout;
+        let sol = &self.qp.solver.solution;
+        let (s, z, xv) = (&sol.s, &sol.z, &sol.x);
+        let active_row = |r: usize| s[r] < ACTIVE_SLACK && z[r] > s[r];
+        let rotors = (0..l.horizon).flat_map(move |k| {
+            (0..NU).flat_map(move |i| {
+                let r = l.rotor_row + 2 * NU * k + 2 * i;
+                let up = active_row(r).then_some(Constraint::Rotor { k, i, upper: true });
+                let lo = active_row(r + 1).then_some(Constraint::Rotor { k, i, upper: false });
+                [up, lo].into_iter().flatten()
+            })
+        });
+        let sigma_min = ACTIVE_SLACK * self.settings.soft_penalty;
+        let vz_rows = (1..=l.horizon).flat_map(move |k| {
+            let (r, relaxed) = if !l.state_constraints {
+                (usize::MAX, true)
+            } else if l.soft {
+                (l.vz_row + 3 * (k - 1), xv[l.sigma(k)] > sigma_min)
+            } else {
+                (l.vz_row + 2 * (k - 1), false)
+            };
+            let up = (!relaxed && active_row(r)).then_some(Constraint::Vz { k, upper: true });
+            let lo = (!relaxed && active_row(r + 1)).then_some(Constraint::Vz { k, upper: false });
+            [up, lo].into_iter().flatten()
+        });
+        let relaxed = (1..=l.horizon).filter_map(move |k| {
+            (l.soft && xv[l.sigma(k)] > sigma_min).then(|| (k, xv[l.x(k) + 5] > 0.0))
+        });
+        self.fast.set_active_set(rotors.chain(vz_rows), relaxed);
+    }
+
+    /// Which solver answered each step since construction or reset.
+    pub fn path_counts(&self) -> PathCounts {
+        self.paths
+    }
+
+    /// Which solver answered the last step.
+    pub fn last_path(&self) -> SolvePath {
+        self.last_path
     }
 
     /// `self.plan` holds a new optimal primal vector written relative to `origin`:
@@ -286,6 +462,7 @@ impl Mpc {
                 target[3 + i] = rk.vel[i];
             }
             target[8] = rk.yaw;
+            self.fast.refs_mut()[k - 1] = target;
             let xi = l.x(k);
             if k < l.horizon {
                 for i in 0..NX {
@@ -458,6 +635,10 @@ impl Controller for Mpc {
         self.last_solver_status = SolverStatus::Unsolved;
         self.last_solve_time = 0.0;
         self.counts = StatusCounts::default();
+        self.paths = PathCounts::default();
+        self.last_path = SolvePath::None;
+        self.fast
+            .set_active_set(core::iter::empty(), core::iter::empty());
     }
 
     fn fallback_count(&self) -> u64 {

@@ -1,6 +1,7 @@
 //! Settings of the MPC: horizon, weights, constraints and QP-solver options.
 
 use crate::error::CtrlError;
+use crate::fastpath::FastSettings;
 use quad_dyn::{RotorLimits, NU, NX};
 
 /// Every setting of [`super::Mpc`], with the report's values as defaults.
@@ -55,6 +56,11 @@ pub struct MpcSettings {
     /// Clarabel's time limit per solve (s); on expiry the fallback applies. Default infinity
     /// (deterministic runs); a deployment sets it below the control period.
     pub time_limit: f64,
+    /// Answer from the certified fast path ([`crate::fastpath`]) when it can, with
+    /// Clarabel behind it. Default true; false uses Clarabel on every step.
+    pub fast_path: bool,
+    /// Fast-path settings (active-set size, corrections, KKT tolerances).
+    pub fast: FastSettings,
 }
 
 /// Report eq. 4.30.
@@ -82,6 +88,8 @@ impl Default for MpcSettings {
             iterative_refinement: false,
             max_iter: 100,
             time_limit: f64::INFINITY,
+            fast_path: true,
+            fast: FastSettings::default(),
         }
     }
 }
@@ -141,6 +149,16 @@ impl MpcSettings {
         }
         if self.time_limit.is_nan() || self.time_limit <= 0.0 {
             return Err(bad("time_limit", "must be > 0 (infinity for none)"));
+        }
+        let f = &self.fast;
+        if f.max_active == 0 || f.max_active > 4096 {
+            return Err(bad("fast.max_active", "must be in 1..=4096"));
+        }
+        if !(f.tol_primal.is_finite() && f.tol_primal > 0.0 && f.tol_primal < 1e-3) {
+            return Err(bad("fast.tol_primal", "must be in (0, 1e-3)"));
+        }
+        if !(f.tol_dual.is_finite() && f.tol_dual > 0.0 && f.tol_dual < 1e-3) {
+            return Err(bad("fast.tol_dual", "must be in (0, 1e-3)"));
         }
         Ok(())
     }

@@ -1,0 +1,223 @@
+//! The MPC with its certified fast path against the exact solution of the same QP:
+//! the equality-constrained QP on Clarabel's (tight) active set, solved by a dense KKT
+//! system (`mpc::exact`). Whenever the fast path answers, its first move must match that
+//! exact solution to 1e-6 relative; whatever path answers, the move meets the rotor
+//! bounds exactly.
+#![allow(unsafe_code)]
+
+use proptest::prelude::*;
+use quad_ctrl::mpc::exact::{active_set, solve_on_active_set};
+use quad_ctrl::mpc::{Mpc, MpcSettings, SolvePath};
+use quad_ctrl::scenario::{Scenario, WindSpec};
+use quad_ctrl::sim::simulate;
+use quad_dyn::{AnyReference, Figure8, Input, Params, Quadrotor, Reference, State};
+use std::alloc::{GlobalAlloc, Layout, System};
+
+struct Counting;
+thread_local! {
+    static ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocs() -> usize {
+    ALLOCS.with(|c| c.get())
+}
+
+fn model() -> Quadrotor {
+    Quadrotor::new(Params::default()).unwrap()
+}
+
+fn inf_norm(v: &Input) -> f64 {
+    v.amax()
+}
+
+/// Step `fast` (fast path on) and `exact_src` (Clarabel only) on the same state; when
+/// the fast path answered, compare with the exact solution. Returns the path.
+fn compare(fast: &mut Mpc, exact_src: &mut Mpc, t: f64, x: &State) -> SolvePath {
+    let m = model();
+    let u = fast.control(t, x).unwrap();
+    let (lo, hi) = fast.thrust_bounds();
+    assert!(
+        u.iter().all(|v| v.is_finite() && *v >= lo && *v <= hi),
+        "bounds: {u:?}"
+    );
+    let path = fast.last_path();
+    let _ = exact_src.control(t, x).unwrap();
+    if path != SolvePath::Clarabel {
+        let qp = exact_src.qp_data();
+        let act = active_set(&exact_src.qp_solution(), qp.n_eq);
+        let ex = solve_on_active_set(&qp, &act).unwrap();
+        if ex.certified(1e-7) {
+            let du_ex = Input::from_column_slice(&ex.z[0..4]);
+            let du = u - m.hover_input();
+            let err = inf_norm(&(du - du_ex)) / inf_norm(&du_ex).max(1e-3);
+            assert!(
+                err < 1e-6,
+                "t {t}: {path:?} first move off by {err:e} relative"
+            );
+        }
+    }
+    path
+}
+
+#[test]
+fn closed_loop_states_match_exact_solution() {
+    let m = model();
+    let sc = Scenario {
+        duration: 30.0,
+        ..Scenario::s1()
+    };
+    for state_constraints in [true, false] {
+        let settings = MpcSettings {
+            horizon: 20,
+            state_constraints,
+            ..MpcSettings::default()
+        };
+        let mut recorder = Mpc::new(m, sc.reference, settings).unwrap();
+        let run = simulate(&mut recorder, &sc).unwrap();
+        assert_eq!(run.fallbacks, 0);
+        let counts = recorder.path_counts();
+        eprintln!("state constraints {state_constraints}: paths {counts:?}");
+        assert!(
+            counts.fast_share() > 0.8,
+            "fast share {}",
+            counts.fast_share()
+        );
+        assert!(counts.active_set > 0 || !state_constraints);
+        // replay the recorded states through a fresh pair (same warm-start history)
+        let mut fast = Mpc::new(m, sc.reference, settings).unwrap();
+        let mut exact = Mpc::new(
+            m,
+            sc.reference,
+            MpcSettings {
+                fast_path: false,
+                ..settings
+            },
+        )
+        .unwrap();
+        let mut answered = 0;
+        for (t, x) in run.log.t.iter().zip(&run.log.x) {
+            if compare(&mut fast, &mut exact, *t, x) != SolvePath::Clarabel {
+                answered += 1;
+            }
+        }
+        assert!(answered > run.log.t.len() / 2);
+    }
+}
+
+#[test]
+fn same_closed_loop_as_clarabel_only() {
+    // The fast path changes who solves, not the answer: the closed loops agree to the
+    // accuracy of the solutions (1e-6 relative per move), far below the tracking error.
+    let m = model();
+    let sc = Scenario {
+        duration: 20.0,
+        wind: WindSpec::Sine,
+        ..Scenario::s1()
+    };
+    let settings = MpcSettings {
+        horizon: 20,
+        ..MpcSettings::default()
+    };
+    let mut a = Mpc::new(m, sc.reference, settings).unwrap();
+    let mut b = Mpc::new(
+        m,
+        sc.reference,
+        MpcSettings {
+            fast_path: false,
+            ..settings
+        },
+    )
+    .unwrap();
+    let ra = simulate(&mut a, &sc).unwrap();
+    let rb = simulate(&mut b, &sc).unwrap();
+    let mut worst: f64 = 0.0;
+    for (xa, xb) in ra.log.x.iter().zip(&rb.log.x) {
+        worst = worst.max((xa - xb).amax());
+    }
+    eprintln!(
+        "largest state difference {worst:e}, paths {:?}",
+        a.path_counts()
+    );
+    assert!(worst < 1e-4, "closed loops differ by {worst}");
+}
+
+#[test]
+fn fast_path_step_is_allocation_free() {
+    let m = model();
+    let reference = AnyReference::Figure8(Figure8::default());
+    let settings = MpcSettings {
+        horizon: 50,
+        ..MpcSettings::default()
+    };
+    let mut mpc = Mpc::new(m, reference, settings).unwrap();
+    // fly 30 s of S1 first (past the climb), then keep flying and count allocations
+    let sc = Scenario {
+        duration: 30.0,
+        ..Scenario::s1()
+    };
+    let run = simulate(&mut mpc, &sc).unwrap();
+    let mut x = *run.log.x.last().unwrap();
+    let mut t = 30.0;
+    let mut fast_steps = 0;
+    let mut alloc_in_fast = 0;
+    for _ in 0..200 {
+        let before = allocs();
+        let u = mpc.control(t, &x).unwrap();
+        let used = allocs() - before;
+        if mpc.last_path() != SolvePath::Clarabel {
+            fast_steps += 1;
+            alloc_in_fast += used;
+        }
+        for i in 0..20 {
+            let ti = t + 0.001 * i as f64;
+            let f = nalgebra::Vector3::new(
+                5.0 * (2.0 * std::f64::consts::PI * ti / 50.0).sin(),
+                0.0,
+                0.0,
+            );
+            x = quad_dyn::rk4_step(&m, &x, &u, &f, 0.001);
+        }
+        t += 0.02;
+    }
+    assert!(
+        fast_steps > 150,
+        "fast path answered only {fast_steps} of 200"
+    );
+    assert_eq!(alloc_in_fast, 0, "fast-path steps allocated");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+    #[test]
+    fn random_states_any_path_within_bounds_and_exact(
+        dx in -2.0f64..2.0, dz in -2.0f64..2.0, vx in -3.0f64..3.0, vz in -2.5f64..2.5,
+        phi in -0.4f64..0.4, theta in -0.4f64..0.4, t in 0.0f64..60.0, soft in any::<bool>(),
+    ) {
+        let m = model();
+        let reference = AnyReference::Figure8(Figure8::default());
+        let settings = MpcSettings { horizon: 15, vz_soft: soft, ..MpcSettings::default() };
+        let mut fast = Mpc::new(m, reference, settings).unwrap();
+        let mut exact = Mpc::new(m, reference, MpcSettings { fast_path: false, ..settings }).unwrap();
+        let r = reference.sample(t);
+        let mut x = State::zeros();
+        x.fixed_rows_mut::<3>(0).copy_from(&r.pos);
+        x[0] += dx;
+        x[2] += dz;
+        x[3] = vx;
+        x[5] = vz;
+        x[6] = phi;
+        x[7] = theta;
+        let _ = compare(&mut fast, &mut exact, t, &x);
+    }
+}
