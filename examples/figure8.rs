@@ -61,6 +61,9 @@ struct Args {
     /// MPC without the vertical-speed constraint (the report's Table 4.1 configuration).
     #[arg(long)]
     no_state_constraints: bool,
+    /// MPC with Clarabel on every step (no certified fast path).
+    #[arg(long)]
+    no_fast_path: bool,
     /// ANDI's measurement set: full (position, velocity, angles, rates) or the report's
     /// eq. 6.16 set (velocities and Euler rates; the wind is then not observable).
     #[arg(long, value_enum, default_value = "full")]
@@ -76,6 +79,7 @@ fn build(args: &Args, sc: &Scenario) -> Result<Box<dyn Controller>, String> {
         dt: sc.control_dt(),
         horizon: args.horizon,
         state_constraints: !args.no_state_constraints,
+        fast_path: !args.no_fast_path,
         measurement: match args.measurement {
             Meas::Full => quad_ctrl::estimation::MeasurementSet::Full,
             Meas::Report => quad_ctrl::estimation::MeasurementSet::Report,
@@ -156,7 +160,34 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let res = match simulate(ctrl.as_mut(), &sc) {
+    // The MPC is built concretely so that its solver statistics can be printed.
+    let mut mpc_stats = None;
+    let result = if let Ctrl::Mpc = args.ctrl {
+        let mut mpc = match quad_ctrl::mpc::Mpc::new(
+            Quadrotor::new(sc.params).expect("validated above"),
+            sc.reference,
+            quad_ctrl::mpc::MpcSettings {
+                horizon: args.horizon,
+                dt: sc.control_dt(),
+                state_constraints: !args.no_state_constraints,
+                limits: sc.limits,
+                fast_path: !args.no_fast_path,
+                ..Default::default()
+            },
+        ) {
+            Ok(m) => m,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        };
+        let r = simulate(&mut mpc, &sc);
+        mpc_stats = Some((mpc.path_counts(), mpc.status_counts()));
+        r
+    } else {
+        simulate(ctrl.as_mut(), &sc)
+    };
+    let res = match result {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {e}");
@@ -217,6 +248,22 @@ fn main() -> ExitCode {
             ""
         }
     );
+    if let Some((paths, status)) = mpc_stats {
+        println!(
+            "MPC paths (N = {})    : unconstrained {}, active set {}, Clarabel {} (fast share {:.1} %)",
+            args.horizon,
+            paths.unconstrained,
+            paths.active_set,
+            paths.clarabel,
+            100.0 * paths.fast_share()
+        );
+        println!(
+            "MPC status            : solved {}, shifted-plan fallback {}, LQR fallback {}",
+            status.solved, status.fallback_shifted, status.fallback_lqr
+        );
+        let over = res.log.compute_time.iter().filter(|c| **c > 0.02).count();
+        println!("steps over 20 ms      : {over}");
+    }
     if let Some(path) = &args.csv {
         if let Err(e) = write_csv(path, &res) {
             eprintln!("error: cannot write {}: {e}", path.display());

@@ -8,6 +8,7 @@ use crate::controller::Controller;
 use crate::error::CtrlError;
 use crate::estimation::{MeasurementSet, WindUkfSettings};
 use crate::lqr::{Lqr, LqrSettings};
+use crate::mpc::{Mpc, MpcSettings};
 use crate::ndi::{Ndi, NdiSettings};
 use crate::scenario::Scenario;
 use quad_dyn::Quadrotor;
@@ -26,6 +27,8 @@ pub struct Options {
     pub state_constraints: bool,
     /// ANDI's measurement set. Default [`MeasurementSet::Full`] (wind observable).
     pub measurement: MeasurementSet,
+    /// MPC: certified fast path ahead of Clarabel. Default on.
+    pub fast_path: bool,
 }
 
 impl Default for Options {
@@ -35,6 +38,7 @@ impl Default for Options {
             horizon: 50,
             state_constraints: true,
             measurement: MeasurementSet::Full,
+            fast_path: true,
         }
     }
 }
@@ -89,10 +93,18 @@ pub fn build(
                 },
             )?))
         }
-        "mpc" => Err(CtrlError::InvalidSetting {
-            name: "controller",
-            reason: "not available in this build yet",
-        }),
+        "mpc" => Ok(Box::new(Mpc::new(
+            model,
+            scenario.reference,
+            MpcSettings {
+                horizon: opts.horizon,
+                dt: opts.dt,
+                state_constraints: opts.state_constraints,
+                limits: scenario.limits,
+                fast_path: opts.fast_path,
+                ..MpcSettings::default()
+            },
+        )?)),
         _ => Err(CtrlError::InvalidSetting {
             name: "controller",
             reason: "must be one of lqr, ndi, andi, mpc",

@@ -44,6 +44,11 @@ use quad_dyn::{Input, MatA, MatB, State, NU, NX};
 /// Index of `vz` in the state.
 const VZ: usize = 5;
 
+/// Largest horizon for which the Schur-complement table is precomputed at setup
+/// (`(5 N)^2` entries: 8 MB at N = 200, 20 MB at the limit). Longer horizons compute
+/// the needed entries on every constrained step instead.
+pub const GREEN_MAX_HORIZON: usize = 320;
+
 /// One inequality of the QP held as an equality in the active set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Constraint {
@@ -87,10 +92,13 @@ pub enum VzBound {
 /// Settings of the fast path.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FastSettings {
-    /// Largest active set handled (rows of the Schur complement). Default 48.
+    /// Largest active set handled (rows of the Schur complement). Default 256.
     pub max_active: usize,
     /// Active-set corrections allowed after the first guess. Default 8.
     pub max_corrections: usize,
+    /// Largest first guess tried without a warm start (the constraints violated by the
+    /// unconstrained plan); larger cold problems go to the QP solver. Default 32.
+    pub max_cold_active: usize,
     /// Primal feasibility tolerance on inactive constraints (N for rotors, m/s for vz).
     /// Default 1e-9.
     pub tol_primal: f64,
@@ -102,8 +110,9 @@ pub struct FastSettings {
 impl Default for FastSettings {
     fn default() -> Self {
         Self {
-            max_active: 48,
+            max_active: 256,
             max_corrections: 8,
+            max_cold_active: 32,
             tol_primal: 1e-9,
             tol_dual: 1e-9,
         }
@@ -173,10 +182,13 @@ pub struct FastMpc {
     lambda: Vec<f64>,
     schur: Vec<f64>,
     schur_work: Vec<f64>,
+    keep: Vec<bool>,
     rhs: Vec<f64>,
     overflow: bool,
     dependent: Vec<i8>,
     relaxed_in_scan: bool,
+    /// `C H^-1 C'` over all base rows (`(5N)^2`), empty above [`GREEN_MAX_HORIZON`].
+    green: Vec<f64>,
     // last result
     last_lambda_min: f64,
 }
@@ -225,7 +237,7 @@ impl FastMpc {
         let k = ginv * b.transpose() * p_term * a;
         let n = horizon;
         let m = settings.max_active;
-        Ok(Self {
+        let mut fp = Self {
             horizon: n,
             a: *a,
             b: *b,
@@ -256,12 +268,18 @@ impl FastMpc {
             lambda: vec![0.0; m],
             schur: vec![0.0; m * m],
             schur_work: vec![0.0; m * m],
+            keep: vec![true; m],
             rhs: vec![0.0; m],
             overflow: false,
             dependent: vec![0; n + 1],
             relaxed_in_scan: false,
+            green: Vec::new(),
             last_lambda_min: 0.0,
-        })
+        };
+        if n <= GREEN_MAX_HORIZON {
+            fp.build_green();
+        }
+        Ok(fp)
     }
 
     /// Horizon `N`.
@@ -477,6 +495,75 @@ impl FastMpc {
         }
     }
 
+    /// Number of distinct constraint rows up to orientation: `4 N` rotor rows and `N` vz rows.
+    #[inline]
+    fn n_base(&self) -> usize {
+        5 * self.horizon
+    }
+
+    /// Index of the row of `c` among the base rows (upper orientation) and its sign.
+    #[inline]
+    fn base_row(&self, c: &Constraint) -> (usize, f64) {
+        match *c {
+            Constraint::Rotor { k, i, upper } => (NU * k + i, if upper { 1.0 } else { -1.0 }),
+            Constraint::Vz { k, upper } => {
+                (NU * self.horizon + k - 1, if upper { 1.0 } else { -1.0 })
+            }
+        }
+    }
+
+    /// Sensitivity pass: the plan for a unit linear cost on the variable of `c` (in its
+    /// "<=" orientation), from `x0 = 0` without references, into the sensitivity buffers.
+    fn sensitivity(&mut self, c: &Constraint) {
+        for k in 0..=self.horizon {
+            self.q_lin[k] = State::zeros();
+        }
+        self.s_lin.iter_mut().for_each(|s| *s = Input::zeros());
+        let stage = self.add_row_term(c, 1.0);
+        self.pass(&State::zeros(), true, stage);
+    }
+
+    /// Precompute `C H^-1 C'` for every pair of base rows. Because the terminal weight is
+    /// the DARE solution, the horizon-N problem equals the infinite-horizon one, and these
+    /// entries depend on neither the state, the references nor the time: one table serves
+    /// every step. Cost at setup: `5 N` sensitivity passes.
+    fn build_green(&mut self) {
+        let n = self.horizon;
+        let nb = self.n_base();
+        self.green = vec![0.0; nb * nb];
+        for bj in 0..nb {
+            let cj = if bj < NU * n {
+                Constraint::Rotor {
+                    k: bj / NU,
+                    i: bj % NU,
+                    upper: true,
+                }
+            } else {
+                Constraint::Vz {
+                    k: bj - NU * n + 1,
+                    upper: true,
+                }
+            };
+            self.sensitivity(&cj);
+            for k in 0..n {
+                for i in 0..NU {
+                    self.green[(NU * k + i) * nb + bj] = -self.sens_u[k][i];
+                }
+            }
+            for k in 1..=n {
+                self.green[(NU * n + k - 1) * nb + bj] = -self.sens_x[k][VZ];
+            }
+        }
+        // exact symmetry (the passes agree to rounding)
+        for i in 0..nb {
+            for j in 0..i {
+                let v = 0.5 * (self.green[i * nb + j] + self.green[j * nb + i]);
+                self.green[i * nb + j] = v;
+                self.green[j * nb + i] = v;
+            }
+        }
+    }
+
     /// Solve the equality-constrained QP on the current active set. On success `xs`, `us`
     /// hold the solution and `lambda` the multipliers.
     fn solve_eqp(&mut self, x0: &State) -> Result<(), DeclineReason> {
@@ -501,19 +588,26 @@ impl FastMpc {
             let (v, d) = self.row_value(&self.active[j], false);
             self.rhs[j] = v - d;
         }
-        for j in 0..m {
-            // sensitivity of a unit linear term on row j, from x0 = 0 and no references
-            for k in 0..=self.horizon {
-                self.q_lin[k] = State::zeros();
+        if self.green.is_empty() {
+            for j in 0..m {
+                // sensitivity of a unit linear term on row j, from x0 = 0, no references
+                let cj = self.active[j];
+                self.sensitivity(&cj);
+                for i in 0..m {
+                    // dz = -H^-1 c_j, so (C H^-1 C')_{ij} = -c_i' dz
+                    let (v, _) = self.row_value(&self.active[i], true);
+                    self.schur[i * m + j] = -v;
+                }
             }
-            self.s_lin.iter_mut().for_each(|s| *s = Input::zeros());
-            let cj = self.active[j];
-            let stage = self.add_row_term(&cj, 1.0);
-            self.pass(&State::zeros(), true, stage);
-            for i in 0..m {
-                // dz = -H^-1 c_j, so (C H^-1 C')_{ij} = -c_i' dz
-                let (v, _) = self.row_value(&self.active[i], true);
-                self.schur[i * m + j] = -v;
+        } else {
+            // entries from the table computed at setup (see `build_green`)
+            let nb = self.n_base();
+            for j in 0..m {
+                let (bj, sj) = self.base_row(&self.active[j]);
+                for i in 0..m {
+                    let (bi, si) = self.base_row(&self.active[i]);
+                    self.schur[i * m + j] = si * sj * self.green[bi * nb + bj];
+                }
             }
         }
         // Symmetrize, then factor. A row that depends linearly on earlier ones (a vz bound
@@ -526,39 +620,33 @@ impl FastMpc {
                 self.schur[j * m + i] = s;
             }
         }
-        let mut m = m;
-        loop {
-            self.schur_work[..m * m].copy_from_slice(&self.schur[..m * m]);
-            self.lambda[..m].copy_from_slice(&self.rhs[..m]);
-            match cholesky_solve_in_place(&mut self.schur_work[..m * m], &mut self.lambda[..m], m) {
-                Ok(()) => break,
-                Err(j) => {
-                    if m == 1 {
-                        return Err(DeclineReason::Degenerate);
-                    }
-                    // remove row and column j of S, entry j of rhs and of the active set
-                    let mut w = 0;
-                    for r in 0..m {
-                        for c in 0..m {
-                            if r != j && c != j {
-                                self.schur[w] = self.schur[r * m + c];
-                                w += 1;
-                            }
-                        }
-                    }
-                    for r in j..(m - 1) {
-                        self.rhs[r] = self.rhs[r + 1];
-                    }
-                    // a vz bound fixed by active rotor bounds: drop it and remember it; if
-                    // the plan then violates it, the soft bound is relaxed (its penalty is
-                    // active) rather than added back (see `collect_violations`)
-                    if let Constraint::Vz { k, upper } = self.active.remove(j) {
-                        self.dependent[k] = if upper { 1 } else { -1 };
-                    }
-                    m -= 1;
-                }
+        // One factorization that skips dependent rows (zero pivot): a vz bound fixed by
+        // active rotor bounds is dropped and remembered; if the plan then violates it,
+        // the soft bound is relaxed (its penalty is active) rather than added back (see
+        // `collect_violations`).
+        self.schur_work[..m * m].copy_from_slice(&self.schur[..m * m]);
+        self.lambda[..m].copy_from_slice(&self.rhs[..m]);
+        let kept = cholesky_skip_solve(
+            &mut self.schur_work[..m * m],
+            &mut self.lambda[..m],
+            &mut self.keep[..m],
+            m,
+        );
+        if kept == 0 {
+            return Err(DeclineReason::Degenerate);
+        }
+        let mut w = 0;
+        for j in 0..m {
+            if self.keep[j] {
+                self.active[w] = self.active[j];
+                self.lambda[w] = self.lambda[j];
+                w += 1;
+            } else if let Constraint::Vz { k, upper } = self.active[j] {
+                self.dependent[k] = if upper { 1 } else { -1 };
             }
         }
+        self.active.truncate(w);
+        let m = w;
         // final pass with g + C' lambda
         self.reset_terms();
         for j in 0..m {
@@ -678,7 +766,13 @@ impl FastMpc {
         // 2. first guess: the shifted previous set, else the violated constraints
         if self.active.is_empty() && self.relaxed.iter().all(|r| *r == 0) {
             let _ = self.collect_violations();
-            if self.overflow || self.next_active.len() > self.settings.max_active {
+            // A cold guess (no previous active set) is only worth a few corrections when
+            // small; a large one is left to the QP solver, whose active set then warms
+            // the next step.
+            if self.overflow
+                || self.next_active.len() > self.settings.max_active
+                || self.next_active.len() > self.settings.max_cold_active
+            {
                 return FastOutcome::Declined(DeclineReason::TooManyActive);
             }
             core::mem::swap(&mut self.active, &mut self.next_active);
@@ -777,45 +871,65 @@ impl FastMpc {
     }
 }
 
-/// Solve `S x = b` in place for a symmetric positive-definite `m x m` row-major `S`
-/// (overwritten by its Cholesky factor) and `b` (overwritten by `x`). `Err(j)` if pivot `j`
-/// vanishes (row `j` depends on the rows before it).
-fn cholesky_solve_in_place(s: &mut [f64], b: &mut [f64], m: usize) -> Result<(), usize> {
+/// Cholesky factorization of the symmetric `m x m` row-major `S` that skips rows whose
+/// pivot vanishes (rows linearly dependent on the kept rows before them), then solves
+/// `S_kept x = b_kept` in place. `keep[j]` tells which rows were kept; `b[j]` of a
+/// skipped row is set to 0. Returns the number of kept rows. One `O(m^3 / 3)` pass.
+fn cholesky_skip_solve(s: &mut [f64], b: &mut [f64], keep: &mut [bool], m: usize) -> usize {
+    let mut kept = 0;
     for j in 0..m {
         let orig = s[j * m + j];
         let mut d = orig;
         for k in 0..j {
-            d -= s[j * m + k] * s[j * m + k];
+            if keep[k] {
+                d -= s[j * m + k] * s[j * m + k];
+            }
         }
-        // relative pivot test: row j is (numerically) a combination of rows 0..j-1
         if d.is_nan() || d <= 1e-10 * orig.abs() || !d.is_finite() {
-            return Err(j);
+            keep[j] = false;
+            for k in 0..m {
+                s[j * m + k] = 0.0;
+            }
+            continue;
         }
+        keep[j] = true;
+        kept += 1;
         let d = d.sqrt();
         s[j * m + j] = d;
         for i in (j + 1)..m {
             let mut v = s[i * m + j];
             for k in 0..j {
-                v -= s[i * m + k] * s[j * m + k];
+                if keep[k] {
+                    v -= s[i * m + k] * s[j * m + k];
+                }
             }
             s[i * m + j] = v / d;
         }
     }
-    // forward L y = b
     for i in 0..m {
+        if !keep[i] {
+            b[i] = 0.0;
+            continue;
+        }
         let mut v = b[i];
         for k in 0..i {
-            v -= s[i * m + k] * b[k];
+            if keep[k] {
+                v -= s[i * m + k] * b[k];
+            }
         }
         b[i] = v / s[i * m + i];
     }
-    // backward L' x = y
     for i in (0..m).rev() {
+        if !keep[i] {
+            continue;
+        }
         let mut v = b[i];
         for k in (i + 1)..m {
-            v -= s[k * m + i] * b[k];
+            if keep[k] {
+                v -= s[k * m + i] * b[k];
+            }
         }
         b[i] = v / s[i * m + i];
     }
-    Ok(())
+    kept
 }
