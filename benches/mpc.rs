@@ -1,5 +1,9 @@
-//! Criterion benchmark of the MPC step (q/b update + Clarabel solve) per horizon, on a
-//! fixed set of states recorded at setup from a closed-loop figure-8 run in wind.
+//! Criterion benchmarks of the MPC step per horizon, on one fixed set of states recorded
+//! at setup from a closed-loop figure-8 run in wind:
+//! * `ctrl/mpc`: the Clarabel path on every step (q/b update + solve), issue 4;
+//! * `ctrl/mpc_fast`: the default MPC, certified fast path with Clarabel behind it,
+//!   issue 5. Both groups run on the same states in the same run, so the speedup is a
+//!   ratio measured once.
 //!
 //! `cargo bench --bench mpc -- --warm-up-time 1 --measurement-time 3`
 //! then `python3 scripts/check_budgets.py` (budgets in `benches/budgets.toml`).
@@ -19,12 +23,13 @@ use std::time::{Duration, Instant};
 /// Horizons benchmarked.
 const HORIZONS: [usize; 6] = [2, 10, 20, 50, 100, 200];
 
-/// States of a closed-loop S1 run (figure-8, sine wind, seed 0) with the MPC at N = 20,
-/// control + state constraints: every 4th step of the climb (first 4 s, vz bound and
-/// rotor bounds active) and every 20th step up to 40 s. Deterministic.
+/// Consecutive states (every control step, so that the fast path's warm start sees
+/// what it sees in flight) of the first 20 s of a closed-loop S1 run (figure-8, sine
+/// wind, seed 0) with the MPC at N = 20, control + state constraints: the climb, where
+/// the vz bound and rotor bounds are active, then the figure-8. Deterministic.
 fn recorded_states() -> Vec<(f64, State)> {
     let sc = Scenario {
-        duration: 40.0,
+        duration: 20.0,
         ..Scenario::s1()
     };
     let model = Quadrotor::new(sc.params).expect("S1 parameters are valid");
@@ -37,24 +42,39 @@ fn recorded_states() -> Vec<(f64, State)> {
     run.log
         .t
         .iter()
-        .zip(&run.log.x)
-        .enumerate()
-        .filter(|(i, (t, _))| if **t < 4.0 { i % 4 == 0 } else { i % 20 == 0 })
-        .map(|(_, (t, x))| (*t, *x))
+        .copied()
+        .zip(run.log.x.iter().copied())
         .collect()
 }
 
-fn bench_mpc(c: &mut Criterion) {
-    let states = recorded_states();
+/// Per-state distribution of one timed pass, next to criterion's estimates
+/// (`target/criterion/<group>/<id>/per_state.json`), for `scripts/check_budgets.py`:
+/// criterion's own estimate is the mean over the state cycle, the budgets of issue 5 are
+/// medians over the states.
+fn write_per_state(group: &str, n: usize, median_ms: f64, p99_ms: f64, worst_ms: f64, share: f64) {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("target/criterion")
+        .join(group.replace('/', "_"))
+        .join(n.to_string());
+    if std::fs::create_dir_all(&dir).is_ok() {
+        let json = format!(
+            "{{\"per_state_median_ms\": {median_ms}, \"per_state_p99_ms\": {p99_ms}, \"per_state_worst_ms\": {worst_ms}, \"fast_share\": {share}}}\n"
+        );
+        let _ = std::fs::write(dir.join("per_state.json"), json);
+    }
+}
+
+fn bench_group(c: &mut Criterion, states: &[(f64, State)], group_name: &str, fast_path: bool) {
     let sc = Scenario::s1();
     let model = Quadrotor::new(sc.params).expect("S1 parameters are valid");
-    let mut group = c.benchmark_group("ctrl/mpc");
+    let mut group = c.benchmark_group(group_name);
     group.sample_size(10);
     group.warm_up_time(Duration::from_secs(1));
     group.measurement_time(Duration::from_secs(3));
     for n in HORIZONS {
         let settings = MpcSettings {
             horizon: n,
+            fast_path,
             ..MpcSettings::default()
         };
         let mut mpc = Mpc::new(model, sc.reference, settings).expect("valid MPC settings");
@@ -69,13 +89,26 @@ fn bench_mpc(c: &mut Criterion) {
             .collect();
         wall.sort_by(|a, b| a.total_cmp(b));
         let pct = |p: f64| wall[((wall.len() - 1) as f64 * p).round() as usize] * 1e3;
+        let paths = mpc.path_counts();
         println!(
-            "ctrl/mpc N={n}: {} states, fallbacks {}, per-state median {:.3} ms, p99 {:.3} ms, worst {:.3} ms",
+            "{group_name} N={n}: {} states, fast-path share {:.1} % (unconstrained {}, active set {}, Clarabel {}), fallbacks {}, per-state median {:.4} ms, p99 {:.3} ms, worst {:.3} ms",
             states.len(),
+            100.0 * paths.fast_share(),
+            paths.unconstrained,
+            paths.active_set,
+            paths.clarabel,
             mpc.status_counts().fallbacks(),
             pct(0.5),
             pct(0.99),
             pct(1.0)
+        );
+        write_per_state(
+            group_name,
+            n,
+            pct(0.5),
+            pct(0.99),
+            pct(1.0),
+            paths.fast_share(),
         );
         let mut i = 0usize;
         group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
@@ -87,6 +120,12 @@ fn bench_mpc(c: &mut Criterion) {
         });
     }
     group.finish();
+}
+
+fn bench_mpc(c: &mut Criterion) {
+    let states = recorded_states();
+    bench_group(c, &states, "ctrl/mpc_fast", true);
+    bench_group(c, &states, "ctrl/mpc", false);
 }
 
 criterion_group!(benches, bench_mpc);

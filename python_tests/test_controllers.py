@@ -242,3 +242,24 @@ def test_observability_rank():
     assert quadrs.observability_rank("full", params=quadrs.Params(mass=1.0)) == 15
     with pytest.raises(ValueError, match="unknown measurement 'gps'"):
         quadrs.observability_rank("gps")
+
+
+@needs("mpc")
+def test_mpc_fast_path_counts_and_agreement_with_clarabel():
+    """Issue 5: path counts are exposed, and the fast path changes who solves, not the
+    answer: a closed loop with it equals one with Clarabel on every step (to 1e-6 m)."""
+    fast = quadrs.Mpc(horizon=20)
+    assert fast.last_path == "none"
+    assert fast.path_counts == {"unconstrained": 0, "active_set": 0, "clarabel": 0}
+    a = quadrs.simulate("mpc", duration=6.0, horizon=20)
+    b = quadrs.simulate("mpc", duration=6.0, horizon=20, fast_path=False)
+    np.testing.assert_allclose(a.x, b.x, atol=1e-6)
+    # step the object through the recorded states: every step is answered by some path
+    for t, x in zip(a.t[:150], a.x[:150]):
+        fast.control(x, float(t))
+        assert fast.last_path in ("unconstrained", "active_set", "clarabel")
+    counts = fast.path_counts
+    assert sum(counts.values()) == 150
+    assert counts["unconstrained"] + counts["active_set"] > 100
+    with pytest.raises(ValueError, match="fast_path"):
+        quadrs.simulate("mpc", duration=1.0, fast_path="yes")

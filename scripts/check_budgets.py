@@ -2,8 +2,10 @@
 """Compare criterion medians with the budgets in benches/budgets.toml.
 
 Reads target/criterion/<group>/<id>/new/estimates.json (criterion replaces '/' and a few
-other characters of group names by '_' in directory names), prints a table and exits 1 if
-any median exceeds its budget or a budgeted benchmark has no estimate.
+other characters of group names by '_' in directory names), or, for budgets with
+`metric = "per_state_median"`, the per-state distribution the MPC bench writes next to it
+(per_state.json: the median over the recorded states of one timed pass). Prints a table
+and exits 1 if any median exceeds its budget or a budgeted benchmark has no estimate.
 
     python3 scripts/check_budgets.py [--budgets benches/budgets.toml] [--criterion target/criterion]
 """
@@ -35,20 +37,26 @@ def main() -> int:
     rows, failed = [], False
     for b in budgets:
         group, bid, limit = b["group"], str(b["id"]), float(b["median_ms"])
-        est = args.criterion / safe(group) / safe(bid) / "new" / "estimates.json"
+        metric = b.get("metric", "criterion_median")
+        base = args.criterion / safe(group) / safe(bid)
+        est = base / "per_state.json" if metric == "per_state_median" else base / "new" / "estimates.json"
         if not est.is_file():
-            rows.append((group, bid, None, limit, "MISSING"))
+            rows.append((group, bid, metric, None, limit, "MISSING"))
             failed = True
             continue
         with open(est) as f:
-            median_ms = json.load(f)["median"]["point_estimate"] / 1e6
+            data = json.load(f)
+        if metric == "per_state_median":
+            median_ms = float(data["per_state_median_ms"])
+        else:
+            median_ms = data["median"]["point_estimate"] / 1e6
         ok = median_ms <= limit
         failed |= not ok
-        rows.append((group, bid, median_ms, limit, "ok" if ok else "OVER"))
-    print(f"{'group':<12} {'id':>6} {'median ms':>10} {'budget ms':>10}  status")
-    for group, bid, med, limit, status in rows:
-        med_s = f"{med:10.3f}" if med is not None else f"{'-':>10}"
-        print(f"{group:<12} {bid:>6} {med_s} {limit:10.3f}  {status}")
+        rows.append((group, bid, metric, median_ms, limit, "ok" if ok else "OVER"))
+    print(f"{'group':<14} {'id':>6} {'metric':<17} {'median ms':>10} {'budget ms':>10}  status")
+    for group, bid, metric, med, limit, status in rows:
+        med_s = f"{med:10.4f}" if med is not None else f"{'-':>10}"
+        print(f"{group:<14} {bid:>6} {metric:<17} {med_s} {limit:10.4f}  {status}")
     return 1 if failed else 0
 
 

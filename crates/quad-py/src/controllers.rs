@@ -320,6 +320,24 @@ impl PyMpc {
         Ok(d)
     }
 
+    /// Which path answered each step: "unconstrained" and "active_set" (the certified
+    /// fast path) and "clarabel" (the interior-point solver behind it).
+    #[getter]
+    fn path_counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.path_counts();
+        let d = PyDict::new(py);
+        d.set_item("unconstrained", c.unconstrained)?;
+        d.set_item("active_set", c.active_set)?;
+        d.set_item("clarabel", c.clarabel)?;
+        Ok(d)
+    }
+
+    /// Which path answered the last step: "none", "unconstrained", "active_set", "clarabel".
+    #[getter]
+    fn last_path(&self) -> &'static str {
+        self.inner.last_path().as_str()
+    }
+
     /// Prediction horizon (steps).
     #[getter]
     fn horizon(&self) -> usize {

@@ -413,6 +413,9 @@ pub fn mpc_settings(
     if let Some(v) = o.take_bool("iterative_refinement")? {
         s.iterative_refinement = v;
     }
+    if let Some(v) = o.take_bool("fast_path")? {
+        s.fast_path = v;
+    }
     Ok(s)
 }
 

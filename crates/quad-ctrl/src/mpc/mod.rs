@@ -12,6 +12,11 @@
 //! * QP: states and inputs as variables, dynamics as equalities ([`QpLayout`]), written
 //!   relative to the current reference position. Each step writes `q` and the first
 //!   12 entries of `b` in place and calls Clarabel's `update_q` / `update_b` and `solve`.
+//! * Fast path (default, [`MpcSettings::fast_path`]): the cached Riccati solve of
+//!   [`crate::fastpath`] answers first; its plan is returned only with a KKT certificate
+//!   (unconstrained plan feasible, or an active set whose multipliers and primal
+//!   feasibility check out). Otherwise Clarabel solves, and its active set warms the fast
+//!   path for the next step. [`Mpc::path_counts`] tells which path answered how often.
 //! * Failure handling: on any solver status other than `Solved` the shifted previous plan
 //!   is applied, or, when none is left, the LQR move saturated to the rotor limits. The
 //!   command is always finite. [`Mpc::status_counts`] tells which happened how often.
@@ -411,9 +416,9 @@ impl Mpc {
             let lo = (!relaxed && active_row(r + 1)).then_some(Constraint::Vz { k, upper: false });
             [up, lo].into_iter().flatten()
         });
-        let relaxed = (1..=l.horizon).filter_map(move |k| {
-            (l.soft && xv[l.sigma(k)] > sigma_min).then(|| (k, xv[l.x(k) + 5] > 0.0))
-        });
+        let relaxed = (1..=l.horizon)
+            .filter(move |&k| l.soft && xv[l.sigma(k)] > sigma_min)
+            .map(move |k| (k, xv[l.x(k) + 5] > 0.0));
         self.fast.set_active_set(rotors.chain(vz_rows), relaxed);
     }
 

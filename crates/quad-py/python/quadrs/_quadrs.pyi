@@ -292,6 +292,12 @@ class Mpc:
     @property
     def status_counts(self) -> Dict[str, int]: ...
     @property
+    def path_counts(self) -> Dict[str, int]:
+        """Steps answered per path: unconstrained, active_set (fast path), clarabel."""
+    @property
+    def last_path(self) -> str:
+        """none | unconstrained | active_set | clarabel."""
+    @property
     def horizon(self) -> int: ...
     def reset(self) -> None: ...
 
