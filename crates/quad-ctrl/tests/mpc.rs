@@ -224,6 +224,7 @@ fn failed_solve_applies_shifted_plan() {
         hover_ref(0.0, 0.0, 5.0),
         MpcSettings {
             vz_soft: false,
+            fast_path: false, // the Clarabel path's failure handling
             ..MpcSettings::default()
         },
     )
@@ -255,6 +256,7 @@ fn iteration_limit_falls_back_to_lqr() {
     let m = model();
     let s = MpcSettings {
         max_iter: 1,
+        fast_path: false, // the Clarabel path's failure handling
         ..MpcSettings::default()
     };
     let mut mpc = Mpc::new(m, AnyReference::Figure8(Figure8::default()), s).unwrap();

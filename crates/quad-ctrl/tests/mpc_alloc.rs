@@ -105,9 +105,12 @@ fn clarabel_per_solve() -> u64 {
 fn mpc_per_step(horizon: usize, state_constraints: bool) -> Vec<u64> {
     let model = Quadrotor::new(Params::default()).unwrap();
     let reference = AnyReference::Figure8(Figure8::default());
+    // Clarabel on every step: this test is about the Clarabel path's constant (the
+    // fast path's zero is tested in tests/mpc_fastpath.rs).
     let settings = MpcSettings {
         horizon,
         state_constraints,
+        fast_path: false,
         ..MpcSettings::default()
     };
     let mut mpc = Mpc::new(model, reference, settings).unwrap();
@@ -155,6 +158,7 @@ fn fallback_path_allocates_only_clarabels_constant() {
     let settings = MpcSettings {
         horizon: 20,
         vz_soft: false,
+        fast_path: false,
         ..MpcSettings::default()
     };
     let mut mpc = Mpc::new(model, reference, settings).unwrap();
