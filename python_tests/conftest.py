@@ -32,8 +32,9 @@ def random_state(rng, scale=1.0):
 
 
 def needs(controller):
-    """Skip unless `controller` is wired into this build."""
-    return pytest.mark.skipif(
-        controller not in quadrs.available_controllers(),
-        reason=f"controller '{controller}' is not available in this build",
-    )
+    """Mark a test as needing `controller`. Every controller of the contract is part of
+    this build, so a missing one is a failure (an error at collection), never a skip that
+    could hide a regression."""
+    if controller not in quadrs.available_controllers():
+        raise RuntimeError(f"controller '{controller}' is missing from this build of quadrs")
+    return pytest.mark.usefixtures()
