@@ -37,4 +37,4 @@ def needs(controller):
     could hide a regression."""
     if controller not in quadrs.available_controllers():
         raise RuntimeError(f"controller '{controller}' is missing from this build of quadrs")
-    return pytest.mark.usefixtures()
+    return lambda test: test
