@@ -1,7 +1,6 @@
 //! The MPC fast path against an independent solve of the same QP: a condensed dense QP
 //! (inputs and slacks only) built here from scratch and solved by Clarabel at tight
 //! tolerances. The fast path must match it to 1e-6 relative or decline.
-#![allow(unsafe_code)]
 #![allow(clippy::needless_range_loop)]
 
 use clarabel::algebra::CscMatrix;
@@ -14,23 +13,11 @@ use quad_ctrl::lqr::{REPORT_Q, REPORT_R};
 use quad_dyn::{
     discrete_hover_model, Figure8, Input, MatA, MatB, Params, Quadrotor, Reference, State,
 };
-use std::alloc::{GlobalAlloc, Layout, System};
 
-struct Counting;
-thread_local! {
-    static ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
+mod common;
+
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: common::Counting = common::Counting;
 
 struct Setup {
     a: MatA,
@@ -513,14 +500,14 @@ fn solve_is_allocation_free() {
     x[5] = 1.2;
     fp.refs_mut().copy_from_slice(&refs);
     let _ = fp.solve(&x);
-    let before = ALLOCS.with(|c| c.get());
+    let before = common::allocs();
     for step in 0..50 {
         let refs = figure8_refs(0.02 * step as f64, n);
-        let after_refs = ALLOCS.with(|c| c.get());
+        let after_refs = common::allocs();
         fp.refs_mut().copy_from_slice(&refs);
-        let a0 = ALLOCS.with(|c| c.get());
+        let a0 = common::allocs();
         let _ = fp.solve(&x);
-        let a1 = ALLOCS.with(|c| c.get());
+        let a1 = common::allocs();
         assert_eq!(a1, a0, "fast path allocated");
         let _ = after_refs;
         x = s.a * x + s.b * fp.inputs()[0];

@@ -1,5 +1,4 @@
 //! LQR: gain against an independent DARE solve, closed loop on S1, bad input, allocations.
-#![allow(unsafe_code)]
 
 use nalgebra::{DMatrix, SMatrix};
 use quad_ctrl::lqr::{Lqr, LqrSettings, REPORT_Q, REPORT_R};
@@ -7,27 +6,11 @@ use quad_ctrl::scenario::Scenario;
 use quad_ctrl::sim::simulate;
 use quad_ctrl::{Controller, Observation};
 use quad_dyn::{discrete_hover_model, AnyReference, Params, Quadrotor, State};
-use std::alloc::{GlobalAlloc, Layout, System};
 
-/// Counts allocations of the current thread only (tests run in parallel threads).
-struct Counting;
-thread_local! {
-    static ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-}
-fn allocs() -> usize {
-    ALLOCS.with(|c| c.get())
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
+mod common;
+
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: common::Counting = common::Counting;
 
 fn model() -> Quadrotor {
     Quadrotor::new(Params::default()).unwrap()
@@ -154,12 +137,12 @@ fn step_is_allocation_free() {
     x[0] = 0.3;
     let obs = Observation::perfect(x, m.hover_input());
     let _ = lqr.step(0.0, &obs);
-    let before = allocs();
+    let before = common::allocs();
     let mut acc = 0.0;
     for k in 0..1000 {
         acc += lqr.step(k as f64 * 0.02, &obs).unwrap()[0];
     }
-    let after = allocs();
+    let after = common::allocs();
     assert!(acc.is_finite());
     assert_eq!(after - before, 0, "LQR step allocated");
 }

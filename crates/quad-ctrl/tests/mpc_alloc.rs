@@ -4,55 +4,21 @@
 //! and info bookkeeping); the test shows that the MPC step makes exactly that many, for
 //! every horizon and step, i.e. our own code (reference preview, `q`/`b` update,
 //! solution copy, fallback) allocates nothing.
-#![allow(unsafe_code)]
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
 use quad_ctrl::mpc::{Mpc, MpcSettings};
 use quad_dyn::{AnyReference, Figure8, Params, Quadrotor, Reference, State};
-use std::alloc::{GlobalAlloc, Layout, System};
 
-struct Counting;
-
-// Counted per thread: the test harness's own threads allocate at any time (printing a
-// finished test's result, spawning the next), which a process-wide counter would see.
-thread_local! {
-    static ALLOCS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
-}
-
-fn bump() {
-    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        bump();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        bump();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        bump();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+mod common;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: common::Counting = common::Counting;
 
 /// Tests in this file also run one at a time (each measures Clarabel's own constant).
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-fn count<R>(f: impl FnOnce() -> R) -> (R, u64) {
-    let before = ALLOCS.with(|c| c.get());
-    let r = f();
-    (r, ALLOCS.with(|c| c.get()) - before)
-}
+use common::count;
 
 /// Allocations of one `update_q` + `update_b` + `solve` of a bare Clarabel solver on a
 /// tiny unrelated QP (2 variables, one equality, two bounds); with `infeasible`, the

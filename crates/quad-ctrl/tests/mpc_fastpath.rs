@@ -3,7 +3,6 @@
 //! system (`mpc::exact`). Whenever the fast path answers, its first move must match that
 //! exact solution to 1e-6 relative; whatever path answers, the move meets the rotor
 //! bounds exactly.
-#![allow(unsafe_code)]
 
 use proptest::prelude::*;
 use quad_ctrl::mpc::exact::{active_set, solve_on_active_set};
@@ -11,27 +10,11 @@ use quad_ctrl::mpc::{Mpc, MpcSettings, SolvePath};
 use quad_ctrl::scenario::{Scenario, WindSpec};
 use quad_ctrl::sim::simulate;
 use quad_dyn::{AnyReference, Figure8, Input, Params, Quadrotor, Reference, State};
-use std::alloc::{GlobalAlloc, Layout, System};
 
-struct Counting;
-thread_local! {
-    static ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
+mod common;
+
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocs() -> usize {
-    ALLOCS.with(|c| c.get())
-}
+static GLOBAL: common::Counting = common::Counting;
 
 fn model() -> Quadrotor {
     Quadrotor::new(Params::default()).unwrap()
@@ -172,9 +155,9 @@ fn fast_path_step_is_allocation_free() {
     let mut fast_steps = 0;
     let mut alloc_in_fast = 0;
     for _ in 0..200 {
-        let before = allocs();
+        let before = common::allocs();
         let u = mpc.control(t, &x).unwrap();
-        let used = allocs() - before;
+        let used = common::allocs() - before;
         if mpc.last_path() != SolvePath::Clarabel {
             fast_steps += 1;
             alloc_in_fast += used;

@@ -1,49 +1,16 @@
 //! The UKF's predict and update perform no heap allocation (counting allocator).
-#![allow(unsafe_code)]
 
 use quad_ctrl::estimation::{MeasurementSet, WindUkf, WindUkfSettings};
 use quad_ctrl::scenario::SensorNoise;
 use quad_ctrl::sensors::Sensors;
 use quad_dyn::{Params, Quadrotor, State};
-use std::alloc::{GlobalAlloc, Layout, System};
 
-struct Counting;
-
-// Counted per thread: the test harness's own threads may allocate at any time.
-thread_local! {
-    static ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-}
-
-fn bump() {
-    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        bump();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        bump();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        bump();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+mod common;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: common::Counting = common::Counting;
 
-fn count<R>(f: impl FnOnce() -> R) -> (R, usize) {
-    let before = ALLOCS.with(|c| c.get());
-    let r = f();
-    (r, ALLOCS.with(|c| c.get()) - before)
-}
+use common::count;
 
 #[test]
 fn wind_ukf_steps_allocate_nothing() {
