@@ -19,30 +19,13 @@ use nalgebra::{Matrix3, SMatrix, Vector3};
 /// Body-to-inertial rotation `R = Rz(psi) Ry(theta) Rx(phi)` (the matrix of eq. 2.8).
 #[inline]
 pub fn rotation(euler: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = euler[0].sin_cos();
-    let (st, ct) = euler[1].sin_cos();
-    let (sp, cp) = euler[2].sin_cos();
-    #[rustfmt::skip]
-    let r = Matrix3::new(
-        ct * cp, cp * st * sf - cf * sp, cf * cp * st + sf * sp,
-        ct * sp, cf * cp + st * sf * sp, cf * st * sp - cp * sf,
-        -st,     ct * sf,                ct * cf,
-    );
-    r
+    Trig::new(euler).r()
 }
 
 /// Euler-rate to body-rate map `W(eta)`, `omega = W eta'` (eq. 2.13).
 #[inline]
 pub fn euler_rate_matrix(euler: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = euler[0].sin_cos();
-    let (st, ct) = euler[1].sin_cos();
-    #[rustfmt::skip]
-    let w = Matrix3::new(
-        1.0, 0.0, -st,
-        0.0, cf,  ct * sf,
-        0.0, -sf, cf * ct,
-    );
-    w
+    Trig::new(euler).w()
 }
 
 /// Partial derivatives `dW/dphi`, `dW/dtheta` (W does not depend on psi).
@@ -90,6 +73,26 @@ impl Trig {
             sp,
             cp,
         }
+    }
+
+    /// `R = Rz(psi) Ry(theta) Rx(phi)`, the matrix of eq. 2.8.
+    #[inline]
+    fn r(&self) -> Matrix3<f64> {
+        let Self {
+            sf,
+            cf,
+            st,
+            ct,
+            sp,
+            cp,
+        } = *self;
+        #[rustfmt::skip]
+        let r = Matrix3::new(
+            ct * cp, cp * st * sf - cf * sp, cf * cp * st + sf * sp,
+            ct * sp, cf * cp + st * sf * sp, cf * st * sp - cp * sf,
+            -st,     ct * sf,                ct * cf,
+        );
+        r
     }
 
     /// Third column of `R` (eq. 2.8): the thrust direction in the inertial frame.
