@@ -1,6 +1,8 @@
-//! `Andi::step` performs no heap allocation after construction (counting global allocator).
+//! `Ndi::step` and `Andi::step` perform no heap allocation after construction (counting
+//! global allocator), over 15 s of S1 with a few bad observations.
 
 use quad_ctrl::andi::{Andi, AndiSettings};
+use quad_ctrl::ndi::{Ndi, NdiSettings};
 use quad_ctrl::scenario::Scenario;
 use quad_ctrl::sensors::Sensors;
 use quad_ctrl::{Controller, Observation};
@@ -11,11 +13,10 @@ mod common;
 #[global_allocator]
 static GLOBAL: common::Counting = common::Counting;
 
-#[test]
-fn step_is_allocation_free() {
+/// Fly `ctrl` through 15 s of S1 and assert that its steps allocated nothing.
+fn fly_s1_and_count(ctrl: &mut dyn Controller) {
     let sc = Scenario::s1();
     let model = Quadrotor::new(sc.params).unwrap();
-    let mut ctrl = Andi::new(model, sc.reference, AndiSettings::default()).unwrap();
     let mut disturbance = sc.wind.build(sc.seed).unwrap();
     let mut sensors = Sensors::new(&sc.sensor_noise, sc.seed);
     let mut x = sc.x0;
@@ -49,4 +50,20 @@ fn step_is_allocation_free() {
     drop(v);
     assert!(n > 0);
     assert!((x.position() - sc.reference.sample(15.0).pos).norm() < 0.5);
+}
+
+#[test]
+fn ndi_step_is_allocation_free() {
+    let sc = Scenario::s1();
+    let model = Quadrotor::new(sc.params).unwrap();
+    let mut ctrl = Ndi::new(model, sc.reference, NdiSettings::default()).unwrap();
+    fly_s1_and_count(&mut ctrl);
+}
+
+#[test]
+fn andi_step_is_allocation_free() {
+    let sc = Scenario::s1();
+    let model = Quadrotor::new(sc.params).unwrap();
+    let mut ctrl = Andi::new(model, sc.reference, AndiSettings::default()).unwrap();
+    fly_s1_and_count(&mut ctrl);
 }
