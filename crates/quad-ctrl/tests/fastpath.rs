@@ -500,19 +500,14 @@ fn solve_is_allocation_free() {
     x[5] = 1.2;
     fp.refs_mut().copy_from_slice(&refs);
     let _ = fp.solve(&x);
-    let before = common::allocs();
     for step in 0..50 {
+        // the references are built with a Vec here, outside the measured solve
         let refs = figure8_refs(0.02 * step as f64, n);
-        let after_refs = common::allocs();
         fp.refs_mut().copy_from_slice(&refs);
-        let a0 = common::allocs();
-        let _ = fp.solve(&x);
-        let a1 = common::allocs();
-        assert_eq!(a1, a0, "fast path allocated");
-        let _ = after_refs;
+        let (_, used) = common::count(|| fp.solve(&x));
+        assert_eq!(used, 0, "fast path allocated");
         x = s.a * x + s.b * fp.inputs()[0];
     }
-    let _ = before;
 }
 
 proptest! {
