@@ -250,10 +250,11 @@ fn main() -> ExitCode {
     );
     if let Some((paths, status)) = mpc_stats {
         println!(
-            "MPC paths (N = {})    : unconstrained {}, active set {}, Clarabel {} (fast share {:.1} %)",
+            "MPC paths (N = {})    : unconstrained {}, active set {} ({} from the ADMM guess), Clarabel {} (fast share {:.1} %)",
             args.horizon,
             paths.unconstrained,
             paths.active_set,
+            paths.admm,
             paths.clarabel,
             100.0 * paths.fast_share()
         );

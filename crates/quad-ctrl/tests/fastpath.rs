@@ -533,3 +533,83 @@ proptest! {
         let _ = check(&s, &mut fp, &x0, &refs, vz);
     }
 }
+
+/// The first step of S1 (at rest, the reference climbing away): about a hundred bounds are
+/// active at N = 100, too many for a cold primal-dual active-set start. The ADMM predictor
+/// supplies the guess; the answer must still match the independent dense solve, and with
+/// the predictor off the path must decline instead.
+#[test]
+fn cold_start_with_many_active_bounds_is_certified_via_admm() {
+    let s = setup();
+    let n = 100;
+    let vz = VzBound::Soft {
+        vz_max: 1.5,
+        rho: 1e4,
+    };
+    let x0 = State::zeros();
+    let refs = figure8_refs(0.0, n);
+    let mut fp = fast(&s, n, vz);
+    let out = check(&s, &mut fp, &x0, &refs, vz).expect("fast path declined the cold start");
+    match out {
+        FastOutcome::ActiveSet {
+            active,
+            admm_iterations,
+            ..
+        } => {
+            eprintln!("cold start: {out:?}");
+            assert!(active > 50, "expected a large active set, got {active}");
+            assert!(admm_iterations > 0, "the guess did not come from ADMM");
+        }
+        other => panic!("expected an active-set answer, got {other:?}"),
+    }
+    let mut off = FastMpc::new(
+        &s.a,
+        &s.b,
+        &s.q,
+        &s.r,
+        &s.p,
+        n,
+        s.du_lo,
+        s.du_hi,
+        vz,
+        FastSettings {
+            admm_max_iter: 0,
+            ..FastSettings::default()
+        },
+    )
+    .unwrap();
+    off.refs_mut().copy_from_slice(&refs);
+    assert!(matches!(off.solve(&x0), FastOutcome::Declined(_)));
+}
+
+/// The ADMM predictor allocates nothing either: cold starts (no warm guess) of the S1
+/// climb, each forced by clearing the stored active set.
+#[test]
+fn cold_start_via_admm_is_allocation_free() {
+    let s = setup();
+    let n = 100;
+    let mut fp = fast(
+        &s,
+        n,
+        VzBound::Soft {
+            vz_max: 1.5,
+            rho: 1e4,
+        },
+    );
+    let mut used_admm = 0;
+    for step in 0..5 {
+        let refs = figure8_refs(0.02 * step as f64, n);
+        fp.refs_mut().copy_from_slice(&refs);
+        fp.set_active_set(core::iter::empty(), core::iter::empty());
+        let x = State::zeros();
+        let (out, used) = common::count(|| fp.solve(&x));
+        assert_eq!(used, 0, "cold start allocated ({out:?})");
+        if let FastOutcome::ActiveSet {
+            admm_iterations, ..
+        } = out
+        {
+            used_admm += usize::from(admm_iterations > 0);
+        }
+    }
+    assert_eq!(used_admm, 5, "every cold start should have used the predictor");
+}

@@ -104,6 +104,9 @@ pub struct PathCounts {
     pub unconstrained: u64,
     /// Steps answered by a certified active-set plan.
     pub active_set: u64,
+    /// Of `active_set`, the steps whose first guess came from the ADMM predictor (cold
+    /// starts, or a warm start that did not certify).
+    pub admm: u64,
     /// Steps on which Clarabel was called.
     pub clarabel: u64,
 }
@@ -217,6 +220,7 @@ pub struct Mpc {
     fast: FastMpc,
     paths: PathCounts,
     last_path: SolvePath,
+    last_fast_outcome: Option<FastOutcome>,
 }
 
 impl std::fmt::Debug for Mpc {
@@ -300,6 +304,7 @@ impl Mpc {
             fast,
             paths: PathCounts::default(),
             last_path: SolvePath::None,
+            last_fast_outcome: None,
         })
     }
 
@@ -319,7 +324,9 @@ impl Mpc {
             for i in 0..3 {
                 x0[i] -= origin[i];
             }
-            match self.fast.solve(&x0) {
+            let outcome = self.fast.solve(&x0);
+            self.last_fast_outcome = Some(outcome);
+            match outcome {
                 FastOutcome::Unconstrained => {
                     self.paths.unconstrained += 1;
                     self.last_path = SolvePath::Unconstrained;
@@ -328,8 +335,11 @@ impl Mpc {
                     self.last_solve_time = start.elapsed().as_secs_f64();
                     return Ok(u);
                 }
-                FastOutcome::ActiveSet { .. } => {
+                FastOutcome::ActiveSet {
+                    admm_iterations, ..
+                } => {
                     self.paths.active_set += 1;
+                    self.paths.admm += u64::from(admm_iterations > 0);
                     self.last_path = SolvePath::ActiveSet;
                     self.store_fast_plan();
                     let u = self.accept_plan(origin);
@@ -420,6 +430,12 @@ impl Mpc {
             .filter(move |&k| l.soft && xv[l.sigma(k)] > sigma_min)
             .map(move |k| (k, xv[l.x(k) + 5] > 0.0));
         self.fast.set_active_set(rotors.chain(vz_rows), relaxed);
+    }
+
+    /// What the fast path answered at the last step (`None` before the first step or
+    /// with the fast path off): the certificate, or why it declined.
+    pub fn last_fast_outcome(&self) -> Option<FastOutcome> {
+        self.last_fast_outcome
     }
 
     /// Which solver answered each step since construction or reset.
@@ -642,6 +658,7 @@ impl Controller for Mpc {
         self.counts = StatusCounts::default();
         self.paths = PathCounts::default();
         self.last_path = SolvePath::None;
+        self.last_fast_outcome = None;
         self.fast
             .set_active_set(core::iter::empty(), core::iter::empty());
     }

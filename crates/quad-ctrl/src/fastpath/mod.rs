@@ -37,12 +37,18 @@
 //!
 //! Everything is preallocated in [`FastMpc::new`]; [`FastMpc::solve`] does not allocate.
 
+mod admm;
+
 use crate::error::CtrlError;
+use admm::Admm;
 use nalgebra::SMatrix;
 use quad_dyn::{Input, MatA, MatB, State, NU, NX};
 
 /// Index of `vz` in the state.
 const VZ: usize = 5;
+
+/// Active-set corrections allowed from an ADMM guess before ADMM resumes.
+const ADMM_CORRECTIONS: usize = 2;
 
 /// Largest horizon for which the Schur-complement table is precomputed at setup
 /// (`(5 N)^2` entries: 8 MB at N = 200, 20 MB at the limit). Longer horizons compute
@@ -102,6 +108,15 @@ pub struct FastSettings {
     /// Primal feasibility tolerance on inactive constraints (N for rotors, m/s for vz).
     /// Default 1e-9.
     pub tol_primal: f64,
+    /// Iteration limit of the ADMM active-set predictor ([`admm`]) used when there is no
+    /// usable warm start (a large cold guess, or the warm-started iteration declined);
+    /// 0 turns it off. Default 200 (about 9 ms at N = 200 on the 2-core machine, if it
+    /// runs to the limit; the first step of S1 needs 60).
+    pub admm_max_iter: usize,
+    /// ADMM penalty, relative to the curvature of the cost-to-go in each row
+    /// (`R + B' P B` for the rotors, `P_vz,vz` for vz). Default 10 (measured on the
+    /// first step of S1 at N = 200, docs/fastpath.md).
+    pub admm_sigma: f64,
     /// Dual feasibility tolerance on multipliers, relative to `max(1, |lambda|_inf)`.
     /// Default 1e-9.
     pub tol_dual: f64,
@@ -114,6 +129,8 @@ impl Default for FastSettings {
             max_corrections: 8,
             max_cold_active: 32,
             tol_primal: 1e-9,
+            admm_max_iter: 200,
+            admm_sigma: 10.0,
             tol_dual: 1e-9,
         }
     }
@@ -130,6 +147,9 @@ pub enum FastOutcome {
         corrections: usize,
         /// Size of the final active set.
         active: usize,
+        /// ADMM iterations that predicted the first guess (0: the guess came from the
+        /// previous step or from the unconstrained plan).
+        admm_iterations: usize,
     },
     /// The fast path gave up; the caller must solve with the QP solver.
     Declined(DeclineReason),
@@ -189,6 +209,8 @@ pub struct FastMpc {
     relaxed_in_scan: bool,
     /// `C H^-1 C'` over all base rows (`(5N)^2`), empty above [`GREEN_MAX_HORIZON`].
     green: Vec<f64>,
+    /// Cold-start active-set predictor (`None` when `admm_max_iter == 0`).
+    admm: Option<Admm>,
     // last result
     last_lambda_min: f64,
 }
@@ -236,6 +258,35 @@ impl FastMpc {
         let ginv = gchol.inverse();
         let k = ginv * b.transpose() * p_term * a;
         let n = horizon;
+        if !(settings.admm_sigma.is_finite() && settings.admm_sigma > 0.0) {
+            return Err(CtrlError::InvalidSetting {
+                name: "admm_sigma",
+                reason: "must be finite and > 0",
+            });
+        }
+        let admm = if settings.admm_max_iter == 0 {
+            None
+        } else {
+            let sig_u = settings.admm_sigma * g.diagonal().mean();
+            let sig_v = settings.admm_sigma * p_term[(VZ, VZ)];
+            Some(
+                Admm::new(
+                    a,
+                    b,
+                    q_diag,
+                    r_diag,
+                    p_term,
+                    n,
+                    sig_u,
+                    sig_v,
+                    settings.admm_max_iter,
+                )
+                .ok_or(CtrlError::Numerical {
+                    what: "fast path",
+                    reason: "augmented Riccati recursion of the ADMM predictor failed",
+                })?,
+            )
+        };
         let m = settings.max_active;
         let mut fp = Self {
             horizon: n,
@@ -274,6 +325,7 @@ impl FastMpc {
             dependent: vec![0; n + 1],
             relaxed_in_scan: false,
             green: Vec::new(),
+            admm,
             last_lambda_min: 0.0,
         };
         if n <= GREEN_MAX_HORIZON {
@@ -750,7 +802,6 @@ impl FastMpc {
         }
         self.build_base_terms();
         self.shift_guess();
-        self.dependent.iter_mut().for_each(|d| *d = 0);
         // 1. the unconstrained plan (no relaxation), checked against every constraint
         for k in 0..=self.horizon {
             self.q_lin[k] = self.q_base[k];
@@ -764,26 +815,78 @@ impl FastMpc {
             return FastOutcome::Unconstrained;
         }
         // 2. first guess: the shifted previous set, else the violated constraints
-        if self.active.is_empty() && self.relaxed.iter().all(|r| *r == 0) {
+        let cold = self.active.is_empty() && self.relaxed.iter().all(|r| *r == 0);
+        if cold {
             let _ = self.collect_violations();
-            // A cold guess (no previous active set) is only worth a few corrections when
-            // small; a large one is left to the QP solver, whose active set then warms
-            // the next step.
-            if self.overflow
+            // A small cold guess is worth a few corrections; a large one (or one that
+            // overflows) goes to the ADMM predictor below.
+            if !(self.overflow
                 || self.next_active.len() > self.settings.max_active
-                || self.next_active.len() > self.settings.max_cold_active
+                || self.next_active.len() > self.settings.max_cold_active)
             {
-                return FastOutcome::Declined(DeclineReason::TooManyActive);
+                core::mem::swap(&mut self.active, &mut self.next_active);
+                let out = self.pdas(x0, 0, self.settings.max_corrections);
+                if !matches!(out, FastOutcome::Declined(_)) {
+                    return out;
+                }
             }
-            core::mem::swap(&mut self.active, &mut self.next_active);
+        } else {
+            let out = self.pdas(x0, 0, self.settings.max_corrections);
+            if !matches!(out, FastOutcome::Declined(_)) {
+                return out;
+            }
         }
+        // 3. no usable guess: predict the active set by ADMM, then solve and certify. If
+        //    the guess does not certify within a few corrections, ADMM goes on from where
+        //    it stopped and the next guess is tried, up to the iteration limit.
+        let Some(max_iter) = self.admm.as_ref().map(|a| a.max_iter()) else {
+            return FastOutcome::Declined(if cold {
+                DeclineReason::TooManyActive
+            } else {
+                DeclineReason::NoCertificate
+            });
+        };
+        let mut its = 0;
+        let mut out = FastOutcome::Declined(DeclineReason::NoCertificate);
+        while its < max_iter {
+            let admm = self.admm.as_mut().expect("checked above");
+            its += admm.run(
+                x0,
+                &self.q_base,
+                self.du_lo,
+                self.du_hi,
+                self.vz,
+                its > 0,
+                max_iter - its,
+            );
+            if !admm.moved() {
+                // the same guess as the last attempt: it would decline again
+                break;
+            }
+            admm.guess(&mut self.active, self.settings.max_active, &mut self.relaxed);
+            let corrections = if its < max_iter {
+                self.settings.max_corrections.min(ADMM_CORRECTIONS)
+            } else {
+                self.settings.max_corrections
+            };
+            out = self.pdas(x0, its, corrections);
+            if !matches!(out, FastOutcome::Declined(_)) {
+                return out;
+            }
+        }
+        out
+    }
+
+    /// Primal-dual active-set iterations (Hintermueller, Ito & Kunisch 2002) from the
+    /// guess in `active` / `relaxed`: every correction updates the whole set at once, then
+    /// the KKT check is repeated.
+    fn pdas(&mut self, x0: &State, admm_iterations: usize, max_corrections: usize) -> FastOutcome {
+        self.dependent.iter_mut().for_each(|d| *d = 0);
         let rho = match self.vz {
             VzBound::Soft { rho, .. } => Some(rho),
             _ => None,
         };
-        // Primal-dual active-set iterations (Hintermueller, Ito & Kunisch 2002): every
-        // correction updates the whole set at once, then the KKT check is repeated.
-        for corr in 0..=self.settings.max_corrections {
+        for corr in 0..=max_corrections {
             if let Err(reason) = self.solve_eqp(x0) {
                 return FastOutcome::Declined(reason);
             }
@@ -835,9 +938,10 @@ impl FastMpc {
                 return FastOutcome::ActiveSet {
                     corrections: corr,
                     active: m,
+                    admm_iterations,
                 };
             }
-            if corr == self.settings.max_corrections {
+            if corr == max_corrections {
                 break;
             }
             if self.overflow || kept + self.next_active.len() > self.settings.max_active {
