@@ -975,24 +975,50 @@ impl FastMpc {
     }
 }
 
+/// Dot product with four partial sums (lets the compiler use SIMD lanes; the order of
+/// the additions is fixed, so results are reproducible bit for bit).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let mut tail = 0.0;
+    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
+        tail += x * y;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
 /// Cholesky factorization of the symmetric `m x m` row-major `S` that skips rows whose
 /// pivot vanishes (rows linearly dependent on the kept rows before them), then solves
 /// `S_kept x = b_kept` in place. `keep[j]` tells which rows were kept; `b[j]` of a
 /// skipped row is set to 0. Returns the number of kept rows. One `O(m^3 / 3)` pass.
+///
+/// The factor `L` overwrites the lower triangle row by row; a skipped row and its column
+/// are zeroed, so every inner product runs over contiguous rows without a branch.
 fn cholesky_skip_solve(s: &mut [f64], b: &mut [f64], keep: &mut [bool], m: usize) -> usize {
     let mut kept = 0;
     for j in 0..m {
         let orig = s[j * m + j];
-        let mut d = orig;
-        for k in 0..j {
-            if keep[k] {
-                d -= s[j * m + k] * s[j * m + k];
-            }
-        }
+        let d = {
+            let row_j = &s[j * m..j * m + j];
+            orig - dot(row_j, row_j)
+        };
         if d.is_nan() || d <= 1e-10 * orig.abs() || !d.is_finite() {
             keep[j] = false;
             for k in 0..m {
                 s[j * m + k] = 0.0;
+            }
+            for i in (j + 1)..m {
+                s[i * m + j] = 0.0;
             }
             continue;
         }
@@ -1000,14 +1026,12 @@ fn cholesky_skip_solve(s: &mut [f64], b: &mut [f64], keep: &mut [bool], m: usize
         kept += 1;
         let d = d.sqrt();
         s[j * m + j] = d;
+        let (head, tail) = s.split_at_mut((j + 1) * m);
+        let row_j = &head[j * m..j * m + j];
         for i in (j + 1)..m {
-            let mut v = s[i * m + j];
-            for k in 0..j {
-                if keep[k] {
-                    v -= s[i * m + k] * s[j * m + k];
-                }
-            }
-            s[i * m + j] = v / d;
+            let row_i = &mut tail[(i - j - 1) * m..(i - j) * m];
+            let v = row_i[j] - dot(&row_i[..j], row_j);
+            row_i[j] = v / d;
         }
     }
     for i in 0..m {
@@ -1015,12 +1039,7 @@ fn cholesky_skip_solve(s: &mut [f64], b: &mut [f64], keep: &mut [bool], m: usize
             b[i] = 0.0;
             continue;
         }
-        let mut v = b[i];
-        for k in 0..i {
-            if keep[k] {
-                v -= s[i * m + k] * b[k];
-            }
-        }
+        let v = b[i] - dot(&s[i * m..i * m + i], &b[..i]);
         b[i] = v / s[i * m + i];
     }
     for i in (0..m).rev() {
@@ -1029,9 +1048,7 @@ fn cholesky_skip_solve(s: &mut [f64], b: &mut [f64], keep: &mut [bool], m: usize
         }
         let mut v = b[i];
         for k in (i + 1)..m {
-            if keep[k] {
-                v -= s[k * m + i] * b[k];
-            }
+            v -= s[k * m + i] * b[k];
         }
         b[i] = v / s[i * m + i];
     }
