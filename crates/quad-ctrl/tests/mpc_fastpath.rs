@@ -25,8 +25,11 @@ fn inf_norm(v: &Input) -> f64 {
 }
 
 /// Step `fast` (fast path on) and `exact_src` (Clarabel only) on the same state; when
-/// the fast path answered, compare with the exact solution. Returns the path.
-fn compare(fast: &mut Mpc, exact_src: &mut Mpc, t: f64, x: &State) -> SolvePath {
+/// the fast path answered, compare its first move with the exact solution on Clarabel's
+/// active set (1e-6 relative) when that solution passes the dense KKT check, else with
+/// Clarabel's own move at its accuracy (1e-4 relative). Returns the path and whether the
+/// tight comparison was made.
+fn compare(fast: &mut Mpc, exact_src: &mut Mpc, t: f64, x: &State) -> (SolvePath, bool) {
     let m = model();
     let u = fast.control(t, x).unwrap();
     let (lo, hi) = fast.thrust_bounds();
@@ -35,22 +38,31 @@ fn compare(fast: &mut Mpc, exact_src: &mut Mpc, t: f64, x: &State) -> SolvePath 
         "bounds: {u:?}"
     );
     let path = fast.last_path();
-    let _ = exact_src.control(t, x).unwrap();
-    if path != SolvePath::Clarabel {
-        let qp = exact_src.qp_data();
-        let act = active_set(&exact_src.qp_solution(), qp.n_eq);
-        let ex = solve_on_active_set(&qp, &act).unwrap();
-        if ex.certified(1e-7) {
-            let du_ex = Input::from_column_slice(&ex.z[0..4]);
-            let du = u - m.hover_input();
-            let err = inf_norm(&(du - du_ex)) / inf_norm(&du_ex).max(1e-3);
-            assert!(
-                err < 1e-6,
-                "t {t}: {path:?} first move off by {err:e} relative"
-            );
-        }
+    let u_clarabel = exact_src.control(t, x).unwrap();
+    if path == SolvePath::Clarabel {
+        return (path, false);
     }
-    path
+    let du = u - m.hover_input();
+    let qp = exact_src.qp_data();
+    let act = active_set(&exact_src.qp_solution(), qp.n_eq);
+    let ex = solve_on_active_set(&qp, &act).unwrap();
+    if ex.certified(1e-7) {
+        let du_ex = Input::from_column_slice(&ex.z[0..4]);
+        let err = inf_norm(&(du - du_ex)) / inf_norm(&du_ex).max(1e-3);
+        assert!(
+            err < 1e-6,
+            "t {t}: {path:?} first move off by {err:e} relative"
+        );
+        (path, true)
+    } else {
+        let du_c = u_clarabel - m.hover_input();
+        let err = inf_norm(&(du - du_c)) / inf_norm(&du_c).max(1e-3);
+        assert!(
+            err < 1e-4,
+            "t {t}: {path:?} first move off Clarabel's by {err:e} relative"
+        );
+        (path, false)
+    }
 }
 
 #[test]
@@ -88,13 +100,19 @@ fn closed_loop_states_match_exact_solution() {
             },
         )
         .unwrap();
-        let mut answered = 0;
+        let (mut answered, mut tight) = (0, 0);
         for (t, x) in run.log.t.iter().zip(&run.log.x) {
-            if compare(&mut fast, &mut exact, *t, x) != SolvePath::Clarabel {
-                answered += 1;
-            }
+            let (path, exact_compared) = compare(&mut fast, &mut exact, *t, x);
+            answered += usize::from(path != SolvePath::Clarabel);
+            tight += usize::from(exact_compared);
         }
+        eprintln!("answered {answered}, compared at 1e-6 with the exact solution {tight}");
         assert!(answered > run.log.t.len() / 2);
+        // the tight comparison must not silently turn into the loose one
+        assert!(
+            tight * 10 >= answered * 9,
+            "only {tight} of {answered} answers compared with a certified exact solution"
+        );
     }
 }
 
