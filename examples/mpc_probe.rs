@@ -4,7 +4,12 @@
 //! ```text
 //! cargo run --release --example mpc_probe -- run [horizon] [both|control|state]
 //! cargo run --release --example mpc_probe -- sweep [horizon] [stride]
+//! cargo run --release --example mpc_probe -- cold [horizon] [admm_sigma] [admm_max_iter]
 //! ```
+//!
+//! `cold` times the first step of S1 (at rest, the reference climbing away: a cold start
+//! with many active bounds) five times from a reset controller, and prints which path
+//! answered and the fast path's outcome (ADMM iterations, corrections, active rows).
 
 use quad_ctrl::mpc::exact::{active_set, solve_on_active_set};
 use quad_ctrl::mpc::{Mpc, MpcSettings};
@@ -161,6 +166,31 @@ fn sweep(horizon: usize, stride: usize) -> Res<()> {
     Ok(())
 }
 
+fn cold(horizon: usize, sigma: f64, max_iter: usize) -> Res<()> {
+    use quad_ctrl::controller::Controller;
+    let sc = Scenario::s1();
+    let model = Quadrotor::new(sc.params)?;
+    let mut settings = MpcSettings {
+        horizon,
+        ..MpcSettings::default()
+    };
+    settings.fast.admm_sigma = sigma;
+    settings.fast.admm_max_iter = max_iter;
+    let mut mpc = Mpc::new(model, sc.reference, settings)?;
+    for _ in 0..5 {
+        mpc.reset();
+        let start = Instant::now();
+        let _ = mpc.control(0.0, &sc.x0)?;
+        println!(
+            "N={horizon} admm_sigma={sigma} admm_max_iter={max_iter}: first step {:.2} ms, path {:?}, {:?}",
+            start.elapsed().as_secs_f64() * 1e3,
+            mpc.last_path(),
+            mpc.last_fast_outcome()
+        );
+    }
+    Ok(())
+}
+
 fn main() -> Res<()> {
     let args: Vec<String> = std::env::args().collect();
     let mode = args.get(1).map(String::as_str).unwrap_or("run");
@@ -169,6 +199,11 @@ fn main() -> Res<()> {
         "sweep" => {
             let stride: usize = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(10);
             sweep(horizon, stride)
+        }
+        "cold" => {
+            let sigma: f64 = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(10.0);
+            let max_iter: usize = args.get(4).map(|s| s.parse()).transpose()?.unwrap_or(200);
+            cold(horizon, sigma, max_iter)
         }
         _ => run(horizon, args.get(3).map(String::as_str).unwrap_or("both")),
     }

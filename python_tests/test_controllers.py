@@ -250,7 +250,13 @@ def test_mpc_fast_path_counts_and_agreement_with_clarabel():
     answer: a closed loop with it equals one with Clarabel on every step (to 1e-6 m)."""
     fast = quadrs.Mpc(horizon=20)
     assert fast.last_path == "none"
-    assert fast.path_counts == {"unconstrained": 0, "active_set": 0, "clarabel": 0}
+    assert fast.path_counts == {
+        "unconstrained": 0,
+        "active_set": 0,
+        "clarabel": 0,
+        "active_set_from_admm": 0,
+    }
+    assert fast.last_fast_outcome is None
     a = quadrs.simulate("mpc", duration=6.0, horizon=20)
     b = quadrs.simulate("mpc", duration=6.0, horizon=20, fast_path=False)
     np.testing.assert_allclose(a.x, b.x, atol=1e-6)
@@ -259,7 +265,26 @@ def test_mpc_fast_path_counts_and_agreement_with_clarabel():
         fast.control(x, float(t))
         assert fast.last_path in ("unconstrained", "active_set", "clarabel")
     counts = fast.path_counts
-    assert sum(counts.values()) == 150
+    assert counts["unconstrained"] + counts["active_set"] + counts["clarabel"] == 150
     assert counts["unconstrained"] + counts["active_set"] > 100
     with pytest.raises(ValueError, match="fast_path"):
         quadrs.simulate("mpc", duration=1.0, fast_path="yes")
+
+
+@needs("mpc")
+def test_mpc_cold_start_with_many_active_bounds_is_answered_by_the_fast_path():
+    """Issue 5: the first step of S1 at a long horizon (at rest, the reference climbing
+    away; about 200 bounds active at N = 200) is certified by the fast path with the
+    ADMM guess instead of going to Clarabel, and its first move equals Clarabel's."""
+    fast = quadrs.Mpc(horizon=120)
+    slow = quadrs.Mpc(horizon=120, fast_path=False)
+    x0 = np.zeros(12)
+    u = fast.control(x0, 0.0)
+    u_ref = slow.control(x0, 0.0)
+    out = fast.last_fast_outcome
+    assert out["outcome"] == "active_set", out
+    assert out["admm_iterations"] > 0
+    assert out["active"] > 60
+    assert fast.path_counts["active_set_from_admm"] == 1
+    assert slow.last_fast_outcome is None
+    np.testing.assert_allclose(u, u_ref, rtol=1e-6, atol=1e-9)

@@ -611,5 +611,8 @@ fn cold_start_via_admm_is_allocation_free() {
             used_admm += usize::from(admm_iterations > 0);
         }
     }
-    assert_eq!(used_admm, 5, "every cold start should have used the predictor");
+    assert_eq!(
+        used_admm, 5,
+        "every cold start should have used the predictor"
+    );
 }

@@ -14,6 +14,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quad_ctrl::andi::{Andi, AndiSettings};
 use quad_ctrl::estimation::{self, MeasurementSet, WindUkf, WindUkfSettings};
+use quad_ctrl::fastpath::{DeclineReason, FastOutcome};
 use quad_ctrl::lqr::{Lqr, LqrSettings};
 use quad_ctrl::mpc::Mpc;
 use quad_ctrl::ndi::Ndi;
@@ -321,7 +322,9 @@ impl PyMpc {
     }
 
     /// Which path answered each step: "unconstrained" and "active_set" (the certified
-    /// fast path) and "clarabel" (the interior-point solver behind it).
+    /// fast path) and "clarabel" (the interior-point solver behind it); these three add
+    /// up to the steps taken. "active_set_from_admm" counts the "active_set" steps whose
+    /// guess came from the ADMM predictor (cold starts).
     #[getter]
     fn path_counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.inner.path_counts();
@@ -329,6 +332,7 @@ impl PyMpc {
         d.set_item("unconstrained", c.unconstrained)?;
         d.set_item("active_set", c.active_set)?;
         d.set_item("clarabel", c.clarabel)?;
+        d.set_item("active_set_from_admm", c.admm)?;
         Ok(d)
     }
 
@@ -336,6 +340,45 @@ impl PyMpc {
     #[getter]
     fn last_path(&self) -> &'static str {
         self.inner.last_path().as_str()
+    }
+
+    /// What the fast path answered at the last step, or None (no step yet, or the fast
+    /// path is off): {"outcome": "unconstrained"}, {"outcome": "active_set",
+    /// "corrections": int, "active": int, "admm_iterations": int} (admm_iterations > 0
+    /// when the guess came from the ADMM predictor), or {"outcome": "declined",
+    /// "reason": "too_many_active" | "no_certificate" | "degenerate" | "non_finite"}.
+    #[getter]
+    fn last_fast_outcome<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(out) = self.inner.last_fast_outcome() else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        match out {
+            FastOutcome::Unconstrained => d.set_item("outcome", "unconstrained")?,
+            FastOutcome::ActiveSet {
+                corrections,
+                active,
+                admm_iterations,
+            } => {
+                d.set_item("outcome", "active_set")?;
+                d.set_item("corrections", corrections)?;
+                d.set_item("active", active)?;
+                d.set_item("admm_iterations", admm_iterations)?;
+            }
+            FastOutcome::Declined(reason) => {
+                d.set_item("outcome", "declined")?;
+                d.set_item(
+                    "reason",
+                    match reason {
+                        DeclineReason::TooManyActive => "too_many_active",
+                        DeclineReason::NoCertificate => "no_certificate",
+                        DeclineReason::Degenerate => "degenerate",
+                        DeclineReason::NonFinite => "non_finite",
+                    },
+                )?;
+            }
+        }
+        Ok(Some(d))
     }
 
     /// Prediction horizon (steps).

@@ -264,7 +264,11 @@ impl Admm {
             for i in 0..NU {
                 let cls = self.pattern[NU * k + i];
                 if cls != FREE && active.len() < cap {
-                    active.push(Constraint::Rotor { k, i, upper: cls > 0 });
+                    active.push(Constraint::Rotor {
+                        k,
+                        i,
+                        upper: cls > 0,
+                    });
                 }
             }
         }

@@ -108,7 +108,7 @@ pub struct FastSettings {
     /// Primal feasibility tolerance on inactive constraints (N for rotors, m/s for vz).
     /// Default 1e-9.
     pub tol_primal: f64,
-    /// Iteration limit of the ADMM active-set predictor ([`admm`]) used when there is no
+    /// Iteration limit of the ADMM active-set predictor (`fastpath/admm.rs`) used when there is no
     /// usable warm start (a large cold guess, or the warm-started iteration declined);
     /// 0 turns it off. Default 200 (about 9 ms at N = 200 on the 2-core machine, if it
     /// runs to the limit; the first step of S1 needs 60).
@@ -863,7 +863,11 @@ impl FastMpc {
                 // the same guess as the last attempt: it would decline again
                 break;
             }
-            admm.guess(&mut self.active, self.settings.max_active, &mut self.relaxed);
+            admm.guess(
+                &mut self.active,
+                self.settings.max_active,
+                &mut self.relaxed,
+            );
             let corrections = if its < max_iter {
                 self.settings.max_corrections.min(ADMM_CORRECTIONS)
             } else {

@@ -293,10 +293,17 @@ class Mpc:
     def status_counts(self) -> Dict[str, int]: ...
     @property
     def path_counts(self) -> Dict[str, int]:
-        """Steps answered per path: unconstrained, active_set (fast path), clarabel."""
+        """Steps answered per path: unconstrained, active_set (fast path), clarabel (these
+        three add up to the steps taken), and active_set_from_admm (the active_set steps
+        whose guess came from the ADMM predictor)."""
     @property
     def last_path(self) -> str:
         """none | unconstrained | active_set | clarabel."""
+    @property
+    def last_fast_outcome(self) -> Optional[Dict[str, Union[str, int]]]:
+        """The fast path's last answer: {"outcome": "unconstrained"}, {"outcome":
+        "active_set", "corrections", "active", "admm_iterations"}, or {"outcome":
+        "declined", "reason"}; None before the first step or with the fast path off."""
     @property
     def horizon(self) -> int: ...
     def reset(self) -> None: ...
