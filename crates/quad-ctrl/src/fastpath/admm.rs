@@ -44,6 +44,9 @@ pub(crate) struct Admm {
     k: Vec<SMatrix<f64, NU, NX>>,
     kt: Vec<SMatrix<f64, NX, NU>>,
     ginv: Vec<SMatrix<f64, NU, NU>>,
+    du_lo: f64,
+    du_hi: f64,
+    vz: VzBound,
     sig_u: f64,
     sig_v: f64,
     alpha: f64,
@@ -66,7 +69,8 @@ pub(crate) struct Admm {
 }
 
 impl Admm {
-    /// Cache the augmented Riccati gains. `sigma_u` (per N^2) and `sigma_v` (per
+    /// Cache the augmented Riccati gains for the rotor bounds `du_lo..du_hi` (N,
+    /// relative to hover) and the vz bound `vz`. `sig_u` (per N^2) and `sig_v` (per
     /// (m/s)^2) are the ADMM penalties of the rotor and vz rows.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn new(
@@ -76,6 +80,7 @@ impl Admm {
         r_diag: &Input,
         p_term: &MatA,
         n: usize,
+        (du_lo, du_hi, vz): (f64, f64, VzBound),
         sig_u: f64,
         sig_v: f64,
         max_iter: usize,
@@ -106,6 +111,9 @@ impl Admm {
             k,
             kt,
             ginv,
+            du_lo,
+            du_hi,
+            vz,
             sig_u,
             sig_v,
             alpha: 1.6,
@@ -128,14 +136,14 @@ impl Admm {
     /// The `z` step: the augmented LQR problem with the current `w`, `y`.
     fn z_step(&mut self, x0: &State, q_base: &[State], vz_rows: bool) {
         let n = self.n;
-        for k in 0..=n {
-            self.q[k] = q_base[k];
+        for (k, (q, qb)) in self.q.iter_mut().zip(q_base).enumerate() {
+            *q = *qb;
             if vz_rows && k >= 1 {
-                self.q[k][VZ] += self.y_v[k] - self.sig_v * self.w_v[k];
+                q[VZ] += self.y_v[k] - self.sig_v * self.w_v[k];
             }
         }
-        for k in 0..n {
-            self.s[k] = self.y_u[k] - self.w_u[k] * self.sig_u;
+        for ((s, y), w) in self.s.iter_mut().zip(&self.y_u).zip(&self.w_u) {
+            *s = y - w * self.sig_u;
         }
         self.p[n] = self.q[n];
         for k in (0..n).rev() {
@@ -159,14 +167,12 @@ impl Admm {
         &mut self,
         x0: &State,
         q_base: &[State],
-        du_lo: f64,
-        du_hi: f64,
-        vz: VzBound,
         resume: bool,
         budget: usize,
     ) -> usize {
         let n = self.n;
-        let (vz_rows, vz_max, rho) = match vz {
+        let (du_lo, du_hi) = (self.du_lo, self.du_hi);
+        let (vz_rows, vz_max, rho) = match self.vz {
             VzBound::None => (false, f64::INFINITY, f64::INFINITY),
             VzBound::Hard { vz_max } => (true, vz_max, f64::INFINITY),
             VzBound::Soft { vz_max, rho } => (true, vz_max, rho),
@@ -272,14 +278,13 @@ impl Admm {
                 }
             }
         }
-        for k in 1..=n {
+        for (k, r) in relaxed.iter_mut().enumerate().take(n + 1).skip(1) {
             match self.pattern[NU * n + k - 1] {
-                1 | -1 if active.len() < cap => {
-                    let upper = self.pattern[NU * n + k - 1] > 0;
-                    active.push(Constraint::Vz { k, upper });
+                cls @ (1 | -1) if active.len() < cap => {
+                    active.push(Constraint::Vz { k, upper: cls > 0 });
                 }
-                2 => relaxed[k] = 1,
-                -2 => relaxed[k] = -1,
+                2 => *r = 1,
+                -2 => *r = -1,
                 _ => {}
             }
         }

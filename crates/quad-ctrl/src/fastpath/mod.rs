@@ -277,6 +277,7 @@ impl FastMpc {
                     r_diag,
                     p_term,
                     n,
+                    (du_lo, du_hi, vz),
                     sig_u,
                     sig_v,
                     settings.admm_max_iter,
@@ -850,15 +851,7 @@ impl FastMpc {
         let mut out = FastOutcome::Declined(DeclineReason::NoCertificate);
         while its < max_iter {
             let admm = self.admm.as_mut().expect("checked above");
-            its += admm.run(
-                x0,
-                &self.q_base,
-                self.du_lo,
-                self.du_hi,
-                self.vz,
-                its > 0,
-                max_iter - its,
-            );
+            its += admm.run(x0, &self.q_base, its > 0, max_iter - its);
             if !admm.moved() {
                 // the same guess as the last attempt: it would decline again
                 break;
