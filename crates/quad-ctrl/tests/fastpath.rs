@@ -255,18 +255,19 @@ fn objective(s: &Setup, x0: &State, refs: &[State], vz: VzBound, plan: &DVector<
     j
 }
 
+/// The S1 vz bound: soft, 1.5 m/s, exact penalty 1e4.
+const S1_VZ: VzBound = VzBound::Soft {
+    vz_max: 1.5,
+    rho: 1e4,
+};
+
 fn fast(s: &Setup, n: usize, vz: VzBound) -> FastMpc {
+    fast_with(s, n, vz, FastSettings::default())
+}
+
+fn fast_with(s: &Setup, n: usize, vz: VzBound, settings: FastSettings) -> FastMpc {
     FastMpc::new(
-        &s.a,
-        &s.b,
-        &s.q,
-        &s.r,
-        &s.p,
-        n,
-        s.du_lo,
-        s.du_hi,
-        vz,
-        FastSettings::default(),
+        &s.a, &s.b, &s.q, &s.r, &s.p, n, s.du_lo, s.du_hi, vz, settings,
     )
     .unwrap()
 }
@@ -487,14 +488,7 @@ fn warm_started_sequence_along_the_figure8_climb() {
 fn solve_is_allocation_free() {
     let s = setup();
     let n = 50;
-    let mut fp = fast(
-        &s,
-        n,
-        VzBound::Soft {
-            vz_max: 1.5,
-            rho: 1e4,
-        },
-    );
+    let mut fp = fast(&s, n, S1_VZ);
     let refs = figure8_refs(0.0, n);
     let mut x = State::zeros();
     x[5] = 1.2;
@@ -542,10 +536,7 @@ proptest! {
 fn cold_start_with_many_active_bounds_is_certified_via_admm() {
     let s = setup();
     let n = 100;
-    let vz = VzBound::Soft {
-        vz_max: 1.5,
-        rho: 1e4,
-    };
+    let vz = S1_VZ;
     let x0 = State::zeros();
     let refs = figure8_refs(0.0, n);
     let mut fp = fast(&s, n, vz);
@@ -562,22 +553,15 @@ fn cold_start_with_many_active_bounds_is_certified_via_admm() {
         }
         other => panic!("expected an active-set answer, got {other:?}"),
     }
-    let mut off = FastMpc::new(
-        &s.a,
-        &s.b,
-        &s.q,
-        &s.r,
-        &s.p,
+    let mut off = fast_with(
+        &s,
         n,
-        s.du_lo,
-        s.du_hi,
         vz,
         FastSettings {
             admm_max_iter: 0,
             ..FastSettings::default()
         },
-    )
-    .unwrap();
+    );
     off.refs_mut().copy_from_slice(&refs);
     assert!(matches!(off.solve(&x0), FastOutcome::Declined(_)));
 }
@@ -588,14 +572,7 @@ fn cold_start_with_many_active_bounds_is_certified_via_admm() {
 fn cold_start_via_admm_is_allocation_free() {
     let s = setup();
     let n = 100;
-    let mut fp = fast(
-        &s,
-        n,
-        VzBound::Soft {
-            vz_max: 1.5,
-            rho: 1e4,
-        },
-    );
+    let mut fp = fast(&s, n, S1_VZ);
     let mut used_admm = 0;
     for step in 0..5 {
         let refs = figure8_refs(0.02 * step as f64, n);
