@@ -288,3 +288,16 @@ def test_mpc_cold_start_with_many_active_bounds_is_answered_by_the_fast_path():
     assert fast.path_counts["active_set_from_admm"] == 1
     assert slow.last_fast_outcome is None
     np.testing.assert_allclose(u, u_ref, rtol=1e-6, atol=1e-9)
+
+
+@needs("mpc")
+def test_mpc_admm_options_are_checked_and_turn_the_predictor_off():
+    """admm_max_iter=0 turns the ADMM predictor off: the same cold start then goes to
+    Clarabel, with the fast path's reason; a bad admm_sigma is a ValueError."""
+    off = quadrs.Mpc(horizon=120, admm_max_iter=0)
+    off.control(np.zeros(12), 0.0)
+    assert off.last_path == "clarabel"
+    assert off.last_fast_outcome == {"outcome": "declined", "reason": "too_many_active"}
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="admm_sigma"):
+            quadrs.Mpc(horizon=20, admm_sigma=bad)

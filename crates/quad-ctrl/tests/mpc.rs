@@ -3,6 +3,7 @@
 //! exact solution on Clarabel's active set on recorded closed-loop states.
 
 use nalgebra::{SMatrix, Vector3};
+use quad_ctrl::fastpath::FastSettings;
 use quad_ctrl::linalg::dare;
 use quad_ctrl::mpc::exact::{active_set, solve_on_active_set};
 use quad_ctrl::mpc::{Mpc, MpcSettings, MpcStatus};
@@ -308,6 +309,26 @@ fn bad_settings_and_observations_rejected() {
             "time_limit",
             MpcSettings {
                 time_limit: f64::NAN,
+                ..d
+            },
+        ),
+        (
+            "fast.admm_sigma",
+            MpcSettings {
+                fast: FastSettings {
+                    admm_sigma: 0.0,
+                    ..d.fast
+                },
+                ..d
+            },
+        ),
+        (
+            "fast.admm_sigma",
+            MpcSettings {
+                fast: FastSettings {
+                    admm_sigma: f64::INFINITY,
+                    ..d.fast
+                },
                 ..d
             },
         ),

@@ -249,7 +249,8 @@ impl From<CtrlError> for FactoryError {
 ///   `wind_compensation` (bool).
 /// * `mpc`: `horizon`, `state_constraints`, `vz_max`, `vz_soft`, `soft_penalty`, `q` (12),
 ///   `r` (4), `relative_to_reference`, `tol`, `max_iter`, `time_limit`,
-///   `iterative_refinement`.
+///   `iterative_refinement`, `fast_path` (bool), and for the fast path's ADMM predictor
+///   `admm_max_iter` (0 turns it off) and `admm_sigma`.
 /// * `open_loop`: `thrust` (4 or a scalar, N).
 pub fn build_controller(
     name: &str,
@@ -415,6 +416,12 @@ pub fn mpc_settings(
     }
     if let Some(v) = o.take_bool("fast_path")? {
         s.fast_path = v;
+    }
+    if let Some(v) = o.take_usize("admm_max_iter")? {
+        s.fast.admm_max_iter = v;
+    }
+    if let Some(v) = o.take_f64("admm_sigma")? {
+        s.fast.admm_sigma = v;
     }
     Ok(s)
 }

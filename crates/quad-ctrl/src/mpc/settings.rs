@@ -160,6 +160,9 @@ impl MpcSettings {
         if !(f.tol_dual.is_finite() && f.tol_dual > 0.0 && f.tol_dual < 1e-3) {
             return Err(bad("fast.tol_dual", "must be in (0, 1e-3)"));
         }
+        if !(f.admm_sigma.is_finite() && f.admm_sigma > 0.0) {
+            return Err(bad("fast.admm_sigma", "must be finite and > 0"));
+        }
         Ok(())
     }
 }
