@@ -291,3 +291,28 @@ def test_ultimate_bound_lqr_matches_linear_theory(quadrs_mod):
         quadrs_mod.ultimate_bound("lqr", [-0.1])
     with pytest.raises(ValueError, match="controller 'pid'"):
         quadrs_mod.ultimate_bound("pid", [0.01])
+
+
+def test_ultimate_bound_takes_controller_options(quadrs_mod):
+    """The sweep builds the controller with the options given: an MPC at another horizon
+    without the vz bound (near hover no bound is active, so V agrees with the default
+    MPC's and with trace(P S)); ANDI on the report's measurement set, which measures no
+    position, has no asymptotically stable closed loop and so no bound (a ValueError that
+    says so); bad options are ValueErrors naming them."""
+    kw = dict(duration=12.0, settle=2.0)
+    d = quadrs_mod.ultimate_bound("mpc", [0.02], **kw)
+    m = quadrs_mod.ultimate_bound(
+        "mpc", [0.02], horizon=10, state_constraints=False, fast_path=False, **kw
+    )
+    np.testing.assert_allclose(m.p, d.p, rtol=1e-9)
+    np.testing.assert_allclose(m.mean_v, d.mean_v, rtol=1e-3)
+    np.testing.assert_allclose(m.mean_v, m.predicted, rtol=0.35)
+    full = quadrs_mod.ultimate_bound("andi", [0.02], **kw)
+    assert np.all(np.isfinite(full.mean_v))
+    # the report's set measures no position: no position feedback, no ultimate bound
+    with pytest.raises(ValueError, match="not asymptotically stable"):
+        quadrs_mod.ultimate_bound("andi", [0.02], measurement="report", **kw)
+    with pytest.raises(ValueError, match="horizon"):
+        quadrs_mod.ultimate_bound("mpc", [0.02], horizon=0)
+    with pytest.raises(ValueError, match="measurement"):
+        quadrs_mod.ultimate_bound("andi", [0.02], measurement="gps")

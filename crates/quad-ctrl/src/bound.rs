@@ -143,12 +143,20 @@ pub fn ultimate_bound(
     let (a, b) = linearize_hover(&model, 0.0);
     let (ad, bd) = discretize(&a, &b, tc)?;
     let a_cl = ad - bd * k;
-    let p = lyapunov_discrete(&a_cl, &SMatrix::<f64, NX, NX>::identity())?;
+    // The bound needs an asymptotically stable closed loop: a Lyapunov equation with a
+    // unique positive definite solution. Otherwise (an eigenvalue on or outside the unit
+    // circle; for example ANDI on the report's measurement set, whose first command does
+    // not depend on position) the request has no answer: a setting error, not a failure.
+    const NOT_STABLE: CtrlError = CtrlError::InvalidSetting {
+        name: "controller",
+        reason: "its closed-loop linearization at hover is not asymptotically stable \
+                 (an eigenvalue on or outside the unit circle), so there is no ultimate \
+                 bound (ANDI on the report's measurement set does not see position)",
+    };
+    let p =
+        lyapunov_discrete(&a_cl, &SMatrix::<f64, NX, NX>::identity()).map_err(|_| NOT_STABLE)?;
     if p.cholesky().is_none() {
-        return Err(CtrlError::Numerical {
-            what: "ultimate bound",
-            reason: "closed-loop linearization is not stable (P not positive definite)",
-        });
+        return Err(NOT_STABLE);
     }
     // force input matrix G = dx'/dF = [0; I/m; 0; 0]
     let mut g = SMatrix::<f64, NX, 3>::zeros();

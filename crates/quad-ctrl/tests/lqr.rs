@@ -146,29 +146,3 @@ fn step_is_allocation_free() {
     assert!(acc.is_finite());
     assert_eq!(after - before, 0, "LQR step allocated");
 }
-
-#[test]
-fn ultimate_bound_matches_linear_theory_for_lqr() {
-    use quad_ctrl::bound::{ultimate_bound, BoundSettings};
-    let sigmas = [0.01, 0.05];
-    let settings = BoundSettings {
-        duration: 40.0,
-        ..BoundSettings::default()
-    };
-    let r = ultimate_bound("lqr", &sigmas, &settings).unwrap();
-    #[allow(clippy::needless_range_loop)]
-    for i in 0..sigmas.len() {
-        let ratio = r.mean_v[i] / r.predicted[i];
-        eprintln!(
-            "sigma {} mean {} predicted {} ratio {ratio} bound {}",
-            sigmas[i], r.mean_v[i], r.predicted[i], r.bound[i]
-        );
-        assert!((0.7..1.3).contains(&ratio), "mean V / trace(PS) = {ratio}");
-        assert!(r.bound[i] >= r.mean_v[i]);
-    }
-    // V scales with sigma^2: (0.05 / 0.01)^2 = 25
-    let scale = r.mean_v[1] / r.mean_v[0];
-    assert!((15.0..40.0).contains(&scale), "scale {scale}");
-    assert!(ultimate_bound("lqr", &[], &settings).is_err());
-    assert!(ultimate_bound("nope", &[0.1], &settings).is_err());
-}

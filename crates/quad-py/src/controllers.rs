@@ -506,9 +506,13 @@ pub struct PyBoundResult {
 
 /// Ultimate-bound sweep (report 4.5 / 6.6): hover under white force noise of each
 /// sigma (N); V(e) = e^T P e with P from the closed-loop Lyapunov equation (Q = I).
-/// GIL released while it runs.
+/// Controller options: `horizon` and `state_constraints` (MPC; defaults 50 and True),
+/// `measurement` ("full" | "report", ANDI; default "full"), `fast_path` (MPC; default
+/// True). GIL released while it runs.
 #[pyfunction]
-#[pyo3(signature = (controller, sigmas, duration=60.0, seed=0, hover=None, settle=5.0))]
+#[pyo3(signature = (controller, sigmas, duration=60.0, seed=0, hover=None, settle=5.0,
+    horizon=None, state_constraints=None, measurement=None, fast_path=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn ultimate_bound(
     py: Python<'_>,
     controller: &str,
@@ -517,6 +521,10 @@ pub fn ultimate_bound(
     seed: i128,
     hover: Option<&Bound<'_, PyAny>>,
     settle: f64,
+    horizon: Option<i64>,
+    state_constraints: Option<bool>,
+    measurement: Option<&str>,
+    fast_path: Option<bool>,
 ) -> PyResult<PyBoundResult> {
     let mut s = quad_ctrl::bound::BoundSettings {
         duration: positive("duration", duration)?,
@@ -530,6 +538,25 @@ pub fn ultimate_bound(
     };
     if let Some(h) = hover.filter(|h| !h.is_none()) {
         s.hover = vector::<3>("hover", h)?;
+    }
+    if let Some(n) = horizon {
+        s.options.horizon = usize::try_from(n)
+            .ok()
+            .filter(|n| *n >= 1)
+            .ok_or_else(|| value_error(format!("`horizon` must be an integer >= 1, got {n}")))?;
+    }
+    if let Some(v) = state_constraints {
+        s.options.state_constraints = v;
+    }
+    if let Some(m) = measurement {
+        s.options.measurement = MeasurementSet::from_name(m).map_err(|_| {
+            value_error(format!(
+                "`measurement` must be \"full\" or \"report\", got {m:?}"
+            ))
+        })?;
+    }
+    if let Some(v) = fast_path {
+        s.options.fast_path = v;
     }
     if !sigmas.iter().all(|v| v.is_finite() && *v >= 0.0) || sigmas.is_empty() {
         return Err(value_error(

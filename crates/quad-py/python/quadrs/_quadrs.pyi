@@ -365,5 +365,10 @@ def ultimate_bound(
     seed: int = 0,
     hover: Optional[ArrayLike] = None,
     settle: float = 5.0,
+    horizon: Optional[int] = None,
+    state_constraints: Optional[bool] = None,
+    measurement: Optional[str] = None,
+    fast_path: Optional[bool] = None,
 ) -> BoundResult:
-    """Ultimate-bound sweep over sigmas (N); GIL released."""
+    """Ultimate-bound sweep over sigmas (N); GIL released. Controller options: horizon,
+    state_constraints, fast_path (MPC), measurement ("full" | "report", ANDI)."""
