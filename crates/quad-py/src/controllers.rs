@@ -309,16 +309,19 @@ impl PyMpc {
     #[getter]
     fn status_counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.inner.status_counts();
-        let d = PyDict::new(py);
-        d.set_item("solved", c.solved)?;
-        d.set_item("fallback_shifted", c.fallback_shifted)?;
-        d.set_item("fallback_lqr", c.fallback_lqr)?;
-        d.set_item("max_iterations", c.max_iterations)?;
-        d.set_item("time_limit", c.time_limit)?;
-        d.set_item("infeasible", c.infeasible)?;
-        d.set_item("almost_solved", c.almost_solved)?;
-        d.set_item("numerical", c.numerical)?;
-        Ok(d)
+        count_dict(
+            py,
+            &[
+                ("solved", c.solved),
+                ("fallback_shifted", c.fallback_shifted),
+                ("fallback_lqr", c.fallback_lqr),
+                ("max_iterations", c.max_iterations),
+                ("time_limit", c.time_limit),
+                ("infeasible", c.infeasible),
+                ("almost_solved", c.almost_solved),
+                ("numerical", c.numerical),
+            ],
+        )
     }
 
     /// Which path answered each step: "unconstrained" and "active_set" (the certified
@@ -328,12 +331,15 @@ impl PyMpc {
     #[getter]
     fn path_counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.inner.path_counts();
-        let d = PyDict::new(py);
-        d.set_item("unconstrained", c.unconstrained)?;
-        d.set_item("active_set", c.active_set)?;
-        d.set_item("clarabel", c.clarabel)?;
-        d.set_item("active_set_from_admm", c.admm)?;
-        Ok(d)
+        count_dict(
+            py,
+            &[
+                ("unconstrained", c.unconstrained),
+                ("active_set", c.active_set),
+                ("clarabel", c.clarabel),
+                ("active_set_from_admm", c.admm),
+            ],
+        )
     }
 
     /// Which path answered the last step: "none", "unconstrained", "active_set", "clarabel".
@@ -582,4 +588,13 @@ pub fn ultimate_bound(
         a_cl: mat_to_py(py, &r.a_cl).unbind(),
         controller: name,
     })
+}
+
+/// A dict of named counters.
+fn count_dict<'py>(py: Python<'py>, items: &[(&str, u64)]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in items {
+        d.set_item(*k, *v)?;
+    }
+    Ok(d)
 }
