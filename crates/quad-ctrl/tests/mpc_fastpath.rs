@@ -222,3 +222,66 @@ proptest! {
         let _ = compare(&mut fast, &mut exact, t, &x);
     }
 }
+
+/// Cold starts answered through the ADMM predictor (forced: no cold guess is tried
+/// first, `max_cold_active = 0`) from seeded random states and times, soft and hard vz
+/// bound, N = 40: every answer must match the exact solution like any other, and most
+/// must come from the predictor.
+#[test]
+fn admm_guided_cold_starts_match_exact_solution() {
+    use quad_ctrl::fastpath::{FastOutcome, FastSettings};
+    use rand::{Rng, SeedableRng};
+    let m = model();
+    let reference = AnyReference::Figure8(Figure8::default());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let (mut cases, mut via_admm, mut tight) = (0, 0, 0);
+    for soft in [true, false] {
+        let settings = MpcSettings {
+            horizon: 40,
+            vz_soft: soft,
+            fast: FastSettings {
+                max_cold_active: 0,
+                ..FastSettings::default()
+            },
+            ..MpcSettings::default()
+        };
+        for _ in 0..8 {
+            let t = rng.random_range(0.0..60.0);
+            let r = reference.sample(t);
+            let mut x = State::zeros();
+            x.fixed_rows_mut::<3>(0).copy_from(&r.pos);
+            x[0] += rng.random_range(-2.0..2.0);
+            x[2] += rng.random_range(-2.0..2.0);
+            x[3] = rng.random_range(-2.0..2.0);
+            x[5] = rng.random_range(-2.0..2.0);
+            x[6] = rng.random_range(-0.3..0.3);
+            x[7] = rng.random_range(-0.3..0.3);
+            let mut fast = Mpc::new(m, reference, settings).unwrap();
+            let mut exact = Mpc::new(
+                m,
+                reference,
+                MpcSettings {
+                    fast_path: false,
+                    ..settings
+                },
+            )
+            .unwrap();
+            let (path, compared) = compare(&mut fast, &mut exact, t, &x);
+            cases += 1;
+            tight += usize::from(compared);
+            if let Some(FastOutcome::ActiveSet {
+                admm_iterations, ..
+            }) = fast.last_fast_outcome()
+            {
+                via_admm += usize::from(admm_iterations > 0);
+            }
+            eprintln!(
+                "soft {soft} t {t:.2}: {path:?} {:?}",
+                fast.last_fast_outcome()
+            );
+        }
+    }
+    eprintln!("{cases} cold starts: {via_admm} certified via ADMM, {tight} compared at 1e-6");
+    assert!(via_admm * 2 >= cases, "only {via_admm} of {cases} via ADMM");
+    assert!(tight >= via_admm, "answers not compared tightly");
+}
