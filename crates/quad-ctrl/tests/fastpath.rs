@@ -410,9 +410,13 @@ fn aggressive_starts_match_reference_or_decline() {
             }
         }
         eprintln!("{vz:?}: answered {answered} / 12, with active constraints {constrained}");
-        // every answer was checked against the reference above; mild cases must be answered
+        // every answer was checked against the reference above. Most cases must be
+        // answered: the aggressive ones are cold starts with many active bounds, which the
+        // ADMM predictor makes certifiable (measured 9 / 10 / 12 / 10 of 12 for the four
+        // configurations; with the predictor off the soft rho = 1e4 configuration
+        // answered only its 2 mild starts)
         assert!(
-            answered >= 2,
+            answered >= 8,
             "{vz:?}: fast path answered only {answered} of 12"
         );
     }
