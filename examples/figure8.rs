@@ -64,6 +64,9 @@ struct Args {
     /// MPC with Clarabel on every step (no certified fast path).
     #[arg(long)]
     no_fast_path: bool,
+    /// Offset-free MPC: the wind UKF's force estimate held over the prediction horizon.
+    #[arg(long)]
+    offset_free: bool,
     /// ANDI's measurement set: full (position, velocity, angles, rates) or the report's
     /// eq. 6.16 set (velocities and Euler rates; the wind is then not observable).
     #[arg(long, value_enum, default_value = "full")]
@@ -80,6 +83,7 @@ fn build(args: &Args, sc: &Scenario) -> Result<Box<dyn Controller>, String> {
         horizon: args.horizon,
         state_constraints: !args.no_state_constraints,
         fast_path: !args.no_fast_path,
+        offset_free: args.offset_free,
         measurement: match args.measurement {
             Meas::Full => quad_ctrl::estimation::MeasurementSet::Full,
             Meas::Report => quad_ctrl::estimation::MeasurementSet::Report,
@@ -172,6 +176,7 @@ fn main() -> ExitCode {
                 state_constraints: !args.no_state_constraints,
                 limits: sc.limits,
                 fast_path: !args.no_fast_path,
+                offset_free: args.offset_free,
                 ..Default::default()
             },
         ) {

@@ -301,3 +301,17 @@ def test_mpc_admm_options_are_checked_and_turn_the_predictor_off():
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError, match="admm_sigma"):
             quadrs.Mpc(horizon=20, admm_sigma=bad)
+
+
+@needs("mpc")
+def test_offset_free_mpc_removes_the_wind_offset():
+    """offset_free=True puts the wind UKF's force estimate into the MPC's prediction: on
+    S1 the x error, which is the uncompensated sine wind without it, drops by far more
+    than half, and the run reports the wind estimate."""
+    plain = quadrs.simulate("mpc", duration=60.0, horizon=20)
+    of = quadrs.simulate("mpc", duration=60.0, horizon=20, offset_free=True)
+    assert of.mse[0] < 0.25 * plain.mse[0], (of.mse, plain.mse)
+    assert of.metrics["fallbacks"] == 0 and not of.diverged
+    assert of.wind_est is not None and plain.wind_est is None
+    with pytest.raises(ValueError, match="offset_free"):
+        quadrs.simulate("mpc", duration=1.0, offset_free="yes")

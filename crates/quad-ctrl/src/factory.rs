@@ -29,6 +29,9 @@ pub struct Options {
     pub measurement: MeasurementSet,
     /// MPC: certified fast path ahead of Clarabel. Default on.
     pub fast_path: bool,
+    /// MPC: offset-free, with the UKF's force estimate in the prediction
+    /// ([`MpcSettings::offset_free`]). Default off.
+    pub offset_free: bool,
 }
 
 impl Default for Options {
@@ -39,6 +42,7 @@ impl Default for Options {
             state_constraints: true,
             measurement: MeasurementSet::Full,
             fast_path: true,
+            offset_free: false,
         }
     }
 }
@@ -102,6 +106,7 @@ pub fn build(
                 state_constraints: opts.state_constraints,
                 limits: scenario.limits,
                 fast_path: opts.fast_path,
+                offset_free: opts.offset_free,
                 ..MpcSettings::default()
             },
         )?)),

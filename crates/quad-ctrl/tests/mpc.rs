@@ -456,3 +456,48 @@ fn s1_targets_at_horizon_50() {
         }
     }
 }
+
+/// Offset-free MPC on S1: the UKF's force estimate in the prediction removes most of the
+/// x error, which without it is the uncompensated sine wind (F_x = 5 sin(2 pi t / 50) N);
+/// the estimate tracks the true force, no fallback, and a reset forgets it.
+#[test]
+fn offset_free_mpc_removes_the_wind_offset_on_s1() {
+    let m = Quadrotor::new(Params::default()).unwrap();
+    let sc = Scenario::s1();
+    let base = MpcSettings {
+        horizon: 20,
+        ..MpcSettings::default()
+    };
+    let mut plain = Mpc::new(m, sc.reference, base).unwrap();
+    let plain_run = simulate(&mut plain, &sc).unwrap();
+    let mut of = Mpc::new(
+        m,
+        sc.reference,
+        MpcSettings {
+            offset_free: true,
+            ..base
+        },
+    )
+    .unwrap();
+    let run = simulate(&mut of, &sc).unwrap();
+    let (mx, mx0) = (run.metrics.mse[0], plain_run.metrics.mse[0]);
+    eprintln!(
+        "MSE x: offset-free {mx:.4} plain {mx0:.4}; y {:.4} / {:.4}; z {:.4} / {:.4}; wind RMS err {:?}",
+        run.metrics.mse[1],
+        plain_run.metrics.mse[1],
+        run.metrics.mse[2],
+        plain_run.metrics.mse[2],
+        run.metrics.wind_est_rms
+    );
+    assert_eq!(run.fallbacks, 0);
+    assert_eq!(of.estimator_failures(), 0);
+    assert!(mx < 0.2 * mx0, "offset-free MSE x {mx} vs {mx0}");
+    let werr = run
+        .metrics
+        .wind_est_rms
+        .expect("the offset-free MPC estimates wind");
+    assert!(werr < 0.3, "wind estimate RMS error {werr} N");
+    assert!(of.wind_estimate().is_some() && plain.wind_estimate().is_none());
+    of.reset();
+    assert_eq!(of.disturbance(), Vector3::zeros());
+}

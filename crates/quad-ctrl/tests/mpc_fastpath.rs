@@ -155,10 +155,20 @@ fn same_closed_loop_as_clarabel_only() {
 
 #[test]
 fn fast_path_step_is_allocation_free() {
+    for offset_free in [false, true] {
+        fast_path_steps_allocate_nothing(offset_free);
+    }
+}
+
+/// 200 steps after 30 s of S1, through `Controller::step` (so the offset-free MPC's UKF
+/// runs too): no allocation on the steps the fast path answers.
+fn fast_path_steps_allocate_nothing(offset_free: bool) {
+    use quad_ctrl::{Controller, Observation};
     let m = model();
     let reference = AnyReference::Figure8(Figure8::default());
     let settings = MpcSettings {
         horizon: 50,
+        offset_free,
         ..MpcSettings::default()
     };
     let mut mpc = Mpc::new(m, reference, settings).unwrap();
@@ -172,9 +182,15 @@ fn fast_path_step_is_allocation_free() {
     let mut t = 30.0;
     let mut fast_steps = 0;
     let mut alloc_in_fast = 0;
+    let mut u = m.hover_input();
     for _ in 0..200 {
+        let obs = Observation {
+            state: x,
+            measurement: x,
+            last_input: u,
+        };
         let before = common::allocs();
-        let u = mpc.control(t, &x).unwrap();
+        u = mpc.step(t, &obs).unwrap();
         let used = common::allocs() - before;
         if mpc.last_path() != SolvePath::Clarabel {
             fast_steps += 1;
@@ -193,9 +209,12 @@ fn fast_path_step_is_allocation_free() {
     }
     assert!(
         fast_steps > 150,
-        "fast path answered only {fast_steps} of 200"
+        "offset-free {offset_free}: fast path answered only {fast_steps} of 200"
     );
-    assert_eq!(alloc_in_fast, 0, "fast-path steps allocated");
+    assert_eq!(
+        alloc_in_fast, 0,
+        "offset-free {offset_free}: fast-path steps allocated"
+    );
 }
 
 proptest! {
@@ -284,4 +303,54 @@ fn admm_guided_cold_starts_match_exact_solution() {
     eprintln!("{cases} cold starts: {via_admm} certified via ADMM, {tight} compared at 1e-6");
     assert!(via_admm * 2 >= cases, "only {via_admm} of {cases} via ADMM");
     assert!(tight >= via_admm, "answers not compared tightly");
+}
+
+/// With a constant external force in the prediction (the offset-free MPC's disturbance
+/// model, here set by hand on both controllers), the fast path's answers still match the
+/// exact solution of the same QP (Clarabel's active set, dense KKT) on closed-loop S1
+/// states of the climb and the figure-8.
+#[test]
+fn fast_path_with_a_disturbance_matches_exact_solution() {
+    let m = model();
+    let sc = Scenario {
+        duration: 8.0,
+        ..Scenario::s1()
+    };
+    let settings = MpcSettings {
+        horizon: 20,
+        ..MpcSettings::default()
+    };
+    let mut recorder = Mpc::new(m, sc.reference, settings).unwrap();
+    let run = simulate(&mut recorder, &sc).unwrap();
+    let force = nalgebra::Vector3::new(1.5, -0.8, 0.6);
+    let mut fast = Mpc::new(m, sc.reference, settings).unwrap();
+    let mut exact = Mpc::new(
+        m,
+        sc.reference,
+        MpcSettings {
+            fast_path: false,
+            ..settings
+        },
+    )
+    .unwrap();
+    fast.set_disturbance(force).unwrap();
+    exact.set_disturbance(force).unwrap();
+    assert!(fast
+        .set_disturbance(nalgebra::Vector3::new(f64::NAN, 0.0, 0.0))
+        .is_err());
+    assert_eq!(fast.disturbance(), force);
+    let (mut answered, mut tight, mut constrained) = (0, 0, 0);
+    for (t, x) in run.log.t.iter().zip(&run.log.x) {
+        let (path, compared) = compare(&mut fast, &mut exact, *t, x);
+        answered += usize::from(path != SolvePath::Clarabel);
+        constrained += usize::from(path == SolvePath::ActiveSet);
+        tight += usize::from(compared);
+    }
+    eprintln!("with a disturbance: answered {answered}, active set {constrained}, tight {tight}");
+    assert!(answered > run.log.t.len() / 2);
+    assert!(
+        constrained > 0,
+        "the climb should exercise the active-set path"
+    );
+    assert!(tight * 10 >= answered * 9);
 }

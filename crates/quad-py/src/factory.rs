@@ -250,7 +250,9 @@ impl From<CtrlError> for FactoryError {
 /// * `mpc`: `horizon`, `state_constraints`, `vz_max`, `vz_soft`, `soft_penalty`, `q` (12),
 ///   `r` (4), `relative_to_reference`, `tol`, `max_iter`, `time_limit`,
 ///   `iterative_refinement`, `fast_path` (bool), and for the fast path's ADMM predictor
-///   `admm_max_iter` (0 turns it off) and `admm_sigma`.
+///   `admm_max_iter` (0 turns it off) and `admm_sigma`, `offset_free` (bool: the wind
+///   UKF's force estimate in the prediction; through `simulate`, which feeds it the
+///   measurements).
 /// * `open_loop`: `thrust` (4 or a scalar, N).
 pub fn build_controller(
     name: &str,
@@ -416,6 +418,9 @@ pub fn mpc_settings(
     }
     if let Some(v) = o.take_bool("fast_path")? {
         s.fast_path = v;
+    }
+    if let Some(v) = o.take_bool("offset_free")? {
+        s.offset_free = v;
     }
     if let Some(v) = o.take_usize("admm_max_iter")? {
         s.fast.admm_max_iter = v;

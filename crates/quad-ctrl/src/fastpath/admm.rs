@@ -44,6 +44,8 @@ pub(crate) struct Admm {
     k: Vec<SMatrix<f64, NU, NX>>,
     kt: Vec<SMatrix<f64, NX, NU>>,
     ginv: Vec<SMatrix<f64, NU, NU>>,
+    /// Augmented cost-to-go `P_k`, `k = 0..=N` (for the drift term `P_{k+1} c`).
+    pk: Vec<MatA>,
     du_lo: f64,
     du_hi: f64,
     vz: VzBound,
@@ -87,17 +89,20 @@ impl Admm {
     ) -> Option<Self> {
         let mut k = vec![SMatrix::<f64, NU, NX>::zeros(); n];
         let mut ginv = vec![SMatrix::<f64, NU, NU>::zeros(); n];
+        let mut pk = vec![MatA::zeros(); n + 1];
         let mut q_aug = MatA::from_diagonal(q_diag);
         q_aug[(VZ, VZ)] += sig_v;
         let mut p = *p_term;
         p[(VZ, VZ)] += sig_v;
         let r_aug = SMatrix::<f64, NU, NU>::from_diagonal(&r_diag.add_scalar(sig_u));
+        pk[n] = p;
         for st in (0..n).rev() {
             let g = r_aug + b.transpose() * p * b;
             let gi = g.cholesky()?.inverse();
             let kk = gi * b.transpose() * p * a;
             let pn = q_aug + a.transpose() * p * (a - b * kk);
             p = 0.5 * (pn + pn.transpose());
+            pk[st] = p;
             k[st] = kk;
             ginv[st] = gi;
         }
@@ -111,6 +116,7 @@ impl Admm {
             k,
             kt,
             ginv,
+            pk,
             du_lo,
             du_hi,
             vz,
@@ -134,7 +140,7 @@ impl Admm {
     }
 
     /// The `z` step: the augmented LQR problem with the current `w`, `y`.
-    fn z_step(&mut self, x0: &State, q_base: &[State], vz_rows: bool) {
+    fn z_step(&mut self, x0: &State, q_base: &[State], c: &State, vz_rows: bool) {
         let n = self.n;
         for (k, (q, qb)) in self.q.iter_mut().zip(q_base).enumerate() {
             *q = *qb;
@@ -147,19 +153,22 @@ impl Admm {
         }
         self.p[n] = self.q[n];
         for k in (0..n).rev() {
-            let h = self.bt * self.p[k + 1] + self.s[k];
+            // drift c: the gradient of the cost-to-go at A x + B u + c is p + P c
+            let pt = self.p[k + 1] + self.pk[k + 1] * c;
+            let h = self.bt * pt + self.s[k];
             self.d[k] = -(self.ginv[k] * h);
-            self.p[k] = self.q[k] + self.at * self.p[k + 1] - self.kt[k] * h;
+            self.p[k] = self.q[k] + self.at * pt - self.kt[k] * h;
         }
         self.xs[0] = *x0;
         for k in 0..n {
             let u = self.d[k] - self.k[k] * self.xs[k];
             self.us[k] = u;
-            self.xs[k + 1] = self.a * self.xs[k] + self.b * u;
+            self.xs[k + 1] = self.a * self.xs[k] + self.b * u + c;
         }
     }
 
-    /// Run ADMM from `x0` on the QP whose linear state terms are `q_base` (`k = 0..=N`),
+    /// Run ADMM from `x0` on the QP whose linear state terms are `q_base` (`k = 0..=N`)
+    /// and whose prediction has the constant drift `drift`,
     /// from zero duals (`resume == false`) or from where the last call stopped. Stops when
     /// the row classification has not changed over three checks (one every ten
     /// iterations), or after `budget` iterations. Returns the iterations made.
@@ -167,6 +176,7 @@ impl Admm {
         &mut self,
         x0: &State,
         q_base: &[State],
+        drift: &State,
         resume: bool,
         budget: usize,
     ) -> usize {
@@ -189,7 +199,7 @@ impl Admm {
         let (alpha, su, sv) = (self.alpha, self.sig_u, self.sig_v);
         let mut stable = 0;
         for it in 1..=budget {
-            self.z_step(x0, q_base, vz_rows);
+            self.z_step(x0, q_base, drift, vz_rows);
             let check = it % 10 == 0;
             let mut changed = false;
             for k in 0..n {

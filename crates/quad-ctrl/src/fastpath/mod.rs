@@ -185,6 +185,9 @@ pub struct FastMpc {
     du_hi: f64,
     vz: VzBound,
     settings: FastSettings,
+    /// Constant drift `c` of the prediction, `x_{k+1} = A x_k + B du_k + c` (the
+    /// offset-free MPC's estimated force, mapped through the dynamics); zero by default.
+    drift: State,
     // per-solve data
     refs: Vec<State>,   // r_1..r_N at index 0..N-1
     q_base: Vec<State>, // linear state terms, index k = 0..=N (0 unused)
@@ -304,6 +307,7 @@ impl FastMpc {
             du_hi,
             vz,
             settings,
+            drift: State::zeros(),
             refs: vec![State::zeros(); n],
             q_base: vec![State::zeros(); n + 1],
             q_lin: vec![State::zeros(); n + 1],
@@ -348,6 +352,18 @@ impl FastMpc {
     /// Reference states `r_1..r_N` (index `k - 1`) to fill before [`FastMpc::solve`].
     pub fn refs_mut(&mut self) -> &mut [State] {
         &mut self.refs
+    }
+
+    /// Set the constant drift `c` of the prediction model, `x_{k+1} = A x_k + B du_k + c`,
+    /// for the following solves (zero: the model of the MPC issue). Non-finite entries
+    /// make [`FastMpc::solve`] decline.
+    pub fn set_drift(&mut self, c: &State) {
+        self.drift = *c;
+    }
+
+    /// The drift set by [`FastMpc::set_drift`].
+    pub fn drift(&self) -> &State {
+        &self.drift
     }
 
     /// Planned deviation inputs `du_0..du_{N-1}` (N) of the last solve.
@@ -451,11 +467,16 @@ impl FastMpc {
             self.p_vec[n] = self.q_lin[n];
             n - 1
         };
+        // A drift c enters as p_{k+1} + P c (the value function's gradient at A x + B u
+        // + c); sensitivity passes are homogeneous (no drift).
+        let c = if sens { State::zeros() } else { self.drift };
+        let pc = self.p_term * c;
         // backward (affine part of the Riccati recursion; P and K are stationary)
         for k in (0..=top).rev() {
-            let h = self.bt * self.p_vec[k + 1] + self.s_lin[k];
+            let pt = self.p_vec[k + 1] + pc;
+            let h = self.bt * pt + self.s_lin[k];
             self.d_ff[k] = -(self.ginv * h);
-            self.p_vec[k] = self.q_lin[k] + self.at * self.p_vec[k + 1] - self.kt * h;
+            self.p_vec[k] = self.q_lin[k] + self.at * pt - self.kt * h;
         }
         // forward rollout
         let (xs, us) = if sens {
@@ -467,7 +488,7 @@ impl FastMpc {
         for k in 0..n {
             let u = self.d_ff[k] - self.k * xs[k];
             us[k] = u;
-            xs[k + 1] = self.a * xs[k] + self.b * u;
+            xs[k + 1] = self.a * xs[k] + self.b * u + c;
         }
     }
 
@@ -797,6 +818,7 @@ impl FastMpc {
     /// Solve the QP for the current state `x0` and the references in [`FastMpc::refs_mut`].
     pub fn solve(&mut self, x0: &State) -> FastOutcome {
         if !x0.iter().all(|v| v.is_finite())
+            || !self.drift.iter().all(|v| v.is_finite())
             || !self.refs.iter().all(|r| r.iter().all(|v| v.is_finite()))
         {
             return FastOutcome::Declined(DeclineReason::NonFinite);
@@ -851,7 +873,7 @@ impl FastMpc {
         let mut out = FastOutcome::Declined(DeclineReason::NoCertificate);
         while its < max_iter {
             let admm = self.admm.as_mut().expect("checked above");
-            its += admm.run(x0, &self.q_base, its > 0, max_iter - its);
+            its += admm.run(x0, &self.q_base, &self.drift, its > 0, max_iter - its);
             if !admm.moved() {
                 // the same guess as the last attempt: it would decline again
                 break;

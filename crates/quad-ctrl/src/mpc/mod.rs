@@ -17,6 +17,8 @@
 //!   (unconstrained plan feasible, or an active set whose multipliers and primal
 //!   feasibility check out). Otherwise Clarabel solves, and its active set warms the fast
 //!   path for the next step. [`Mpc::path_counts`] tells which path answered how often.
+//! * Offset-free option ([`MpcSettings::offset_free`]): a constant external force, the
+//!   wind UKF's estimate, held over the horizon in the prediction (`docs/mpc.md`).
 //! * Failure handling: on any solver status other than `Solved` the shifted previous plan
 //!   is applied, or, when none is left, the LQR move saturated to the rotor limits. The
 //!   command is always finite. [`Mpc::status_counts`] tells which happened how often.
@@ -33,6 +35,7 @@ pub use settings::{MpcSettings, MAX_HORIZON, REPORT_Q, REPORT_R};
 
 use crate::controller::{Controller, Observation};
 use crate::error::{check_obs, CtrlError};
+use crate::estimation::{WindUkf, WindUkfSettings};
 use crate::fastpath::{Constraint, FastMpc, FastOutcome, VzBound};
 use crate::linalg::dare;
 use crate::sim::reference_state;
@@ -41,7 +44,8 @@ use clarabel::solver::SolverStatus;
 use nalgebra::{SMatrix, Vector3};
 use qp::ClarabelQp;
 use quad_dyn::{
-    discrete_hover_model, AnyReference, Input, MatA, MatB, Quadrotor, Reference, State, NU, NX,
+    discrete_hover_model, discretize, linearize_hover, AnyReference, Input, MatA, MatB, Quadrotor,
+    Reference, State, NU, NX,
 };
 use std::time::Instant;
 
@@ -221,6 +225,15 @@ pub struct Mpc {
     paths: PathCounts,
     last_path: SolvePath,
     last_fast_outcome: Option<FastOutcome>,
+    /// Force input of the prediction model, ZOH over `dt` (`Ed`, 12 x 3).
+    ed: SMatrix<f64, NX, 3>,
+    /// External force held over the horizon (N), zero unless offset-free or set.
+    disturbance: Vector3<f64>,
+    /// The offset-free MPC's wind UKF, and whether it has seen a measurement.
+    ukf: Option<WindUkf>,
+    primed: bool,
+    /// Steps whose UKF predict or update failed (the last estimate was held).
+    estimator_failures: u64,
 }
 
 impl std::fmt::Debug for Mpc {
@@ -247,6 +260,22 @@ impl Mpc {
         let r0 = reference.sample(0.0);
         check_obs("reference", r0.pos.as_slice())?;
         let (ad, bd) = discrete_hover_model(&model, r0.yaw, settings.dt)?;
+        // force input G = dx'/dF = [0; I/m; 0; 0], ZOH over dt on the same hover model
+        let (a_c, _) = linearize_hover(&model, r0.yaw);
+        let mut g = SMatrix::<f64, NX, 3>::zeros();
+        for i in 0..3 {
+            g[(3 + i, i)] = 1.0 / model.params().mass;
+        }
+        let (_, ed) = discretize(&a_c, &g, settings.dt)?;
+        let ukf = if settings.offset_free {
+            let ukf_settings = WindUkfSettings {
+                dt: settings.dt,
+                ..WindUkfSettings::default()
+            };
+            Some(WindUkf::new(model, ukf_settings, State::zeros())?)
+        } else {
+            None
+        };
         let q = SMatrix::<f64, NX, NX>::from_diagonal(&State::from_column_slice(&settings.q));
         let r = SMatrix::<f64, NU, NU>::from_diagonal(&Input::from_column_slice(&settings.r));
         let sol = dare(&ad, &bd, &q, &r)?;
@@ -305,6 +334,11 @@ impl Mpc {
             paths: PathCounts::default(),
             last_path: SolvePath::None,
             last_fast_outcome: None,
+            ed,
+            disturbance: Vector3::zeros(),
+            ukf,
+            primed: false,
+            estimator_failures: 0,
         })
     }
 
@@ -432,6 +466,26 @@ impl Mpc {
         self.fast.set_active_set(rotors.chain(vz_rows), relaxed);
     }
 
+    /// Hold the external force `f` (N, inertial frame) over the horizon of the following
+    /// solves: `x_{k+1} = Ad x_k + Bd du_k + Ed f`. With [`MpcSettings::offset_free`] each
+    /// [`Controller::step`] overwrites it with the UKF's estimate. Non-finite: an error.
+    pub fn set_disturbance(&mut self, f: Vector3<f64>) -> Result<(), CtrlError> {
+        check_obs("disturbance", f.as_slice())?;
+        self.disturbance = f;
+        Ok(())
+    }
+
+    /// The external force held over the horizon (N).
+    pub fn disturbance(&self) -> Vector3<f64> {
+        self.disturbance
+    }
+
+    /// Steps on which the offset-free MPC's UKF failed to predict or update (the last
+    /// estimate was held).
+    pub fn estimator_failures(&self) -> u64 {
+        self.estimator_failures
+    }
+
     /// What the fast path answered at the last step (`None` before the first step or
     /// with the fast path off): the certificate, or why it declined.
     pub fn last_fast_outcome(&self) -> Option<FastOutcome> {
@@ -473,8 +527,14 @@ impl Mpc {
         for i in 0..3 {
             x0[i] -= origin[i];
         }
-        let ax0 = self.ad * x0;
+        // dynamics rows: x_1 - Bd du_0 = Ad x0 + c, x_{k+1} - Ad x_k - Bd du_k = c
+        let c = self.ed * self.disturbance;
+        let ax0 = self.ad * x0 + c;
         self.qp.b[..NX].copy_from_slice(ax0.as_slice());
+        for k in 1..l.horizon {
+            self.qp.b[NX * k..NX * (k + 1)].copy_from_slice(c.as_slice());
+        }
+        self.fast.set_drift(&c);
         for k in 1..=l.horizon {
             let rk = self.reference.sample(t + k as f64 * s.dt);
             let mut target = State::zeros();
@@ -644,8 +704,37 @@ impl Controller for Mpc {
         "mpc"
     }
 
+    /// With [`MpcSettings::offset_free`], first the wind UKF filters `obs.measurement`
+    /// with `obs.last_input` and its force estimate becomes the prediction's disturbance;
+    /// then [`Mpc::control`] on `obs.state`.
     fn step(&mut self, t: f64, obs: &Observation) -> Result<Input, CtrlError> {
+        if let Some(ukf) = self.ukf.as_mut() {
+            if !self.primed {
+                // start the filter at the first measurement, with zero wind
+                check_obs("measurement", obs.measurement.as_slice())?;
+                ukf.reset(&obs.measurement)?;
+                self.primed = true;
+            } else {
+                let ok_u = obs.last_input.iter().all(|v| v.is_finite());
+                if !ok_u || ukf.predict(&obs.last_input).is_err() {
+                    self.estimator_failures += 1;
+                }
+            }
+            if ukf.update(&obs.measurement).is_err() {
+                self.estimator_failures += 1;
+            }
+            let w = ukf.wind();
+            if w.iter().all(|v| v.is_finite()) {
+                self.disturbance = w;
+            } else {
+                self.estimator_failures += 1;
+            }
+        }
         self.control(t, &obs.state)
+    }
+
+    fn wind_estimate(&self) -> Option<Vector3<f64>> {
+        self.ukf.as_ref().map(|_| self.disturbance)
     }
 
     /// Forget the plan, the last status and every counter.
@@ -659,6 +748,9 @@ impl Controller for Mpc {
         self.paths = PathCounts::default();
         self.last_path = SolvePath::None;
         self.last_fast_outcome = None;
+        self.disturbance = Vector3::zeros();
+        self.primed = false;
+        self.estimator_failures = 0;
         self.fast
             .set_active_set(core::iter::empty(), core::iter::empty());
     }

@@ -15,8 +15,9 @@
 //! but `|q|` is no longer dominated by the penalty, and Clarabel's termination tests, which
 //! are relative to `|q|`, stay tight on the inputs (measured, docs/mpc.md).
 //!
-//! Only `q` (reference preview) and the first 12 entries of `b` (`Ad x_0`) change from
-//! step to step; they are written in place with Clarabel's data-update API.
+//! Only `q` (reference preview) and the dynamics rows of `b` (`Ad x_0` in the first 12,
+//! plus the drift `Ed d` of the offset-free option in every stage) change from step to
+//! step; they are written in place with Clarabel's data-update API.
 
 use crate::error::CtrlError;
 use clarabel::algebra::CscMatrix;

@@ -61,6 +61,13 @@ pub struct MpcSettings {
     pub fast_path: bool,
     /// Fast-path settings (active-set size, corrections, KKT tolerances).
     pub fast: FastSettings,
+    /// Offset-free MPC: predict with a constant external force `d` (N) held over the
+    /// horizon, `x_{k+1} = Ad x_k + Bd du_k + Ed d`, `d` estimated at every
+    /// [`Controller::step`](crate::Controller::step) by the wind UKF
+    /// ([`crate::estimation::WindUkf`], default settings at this `dt`) from the
+    /// observation's measurement and last input. Default false (the report's MPC, with no
+    /// disturbance model). [`super::Mpc::set_disturbance`] sets `d` by hand instead.
+    pub offset_free: bool,
 }
 
 /// Report eq. 4.30.
@@ -90,6 +97,7 @@ impl Default for MpcSettings {
             time_limit: f64::INFINITY,
             fast_path: true,
             fast: FastSettings::default(),
+            offset_free: false,
         }
     }
 }
