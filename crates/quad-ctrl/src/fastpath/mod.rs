@@ -110,8 +110,9 @@ pub struct FastSettings {
     pub tol_primal: f64,
     /// Iteration limit of the ADMM active-set predictor (`fastpath/admm.rs`) used when there is no
     /// usable warm start (a large cold guess, or the warm-started iteration declined);
-    /// 0 turns it off. Default 200 (about 9 ms at N = 200 on the 2-core machine, if it
-    /// runs to the limit; the first step of S1 needs 60).
+    /// 0 turns it off. Default 200 (the first step of S1 needs 60; at N = 200 an iteration
+    /// costs about 45 us on the 2-core machine, estimated from the cold starts in
+    /// `docs/fastpath.md`, so the limit is about 9 ms).
     pub admm_max_iter: usize,
     /// ADMM penalty, relative to the curvature of the cost-to-go in each row
     /// (`R + B' P B` for the rotors, `P_vz,vz` for vz). Default 10 (measured on the
