@@ -20,6 +20,22 @@ fn model() -> Quadrotor {
     Quadrotor::new(Params::default()).unwrap()
 }
 
+/// A fast-path MPC and a Clarabel-only one with the same settings.
+fn fast_and_exact(reference: AnyReference, settings: MpcSettings) -> (Mpc, Mpc) {
+    let m = model();
+    let fast = Mpc::new(m, reference, settings).unwrap();
+    let exact = Mpc::new(
+        m,
+        reference,
+        MpcSettings {
+            fast_path: false,
+            ..settings
+        },
+    )
+    .unwrap();
+    (fast, exact)
+}
+
 fn inf_norm(v: &Input) -> f64 {
     v.amax()
 }
@@ -90,16 +106,7 @@ fn closed_loop_states_match_exact_solution() {
         );
         assert!(counts.active_set > 0 || !state_constraints);
         // replay the recorded states through a fresh pair (same warm-start history)
-        let mut fast = Mpc::new(m, sc.reference, settings).unwrap();
-        let mut exact = Mpc::new(
-            m,
-            sc.reference,
-            MpcSettings {
-                fast_path: false,
-                ..settings
-            },
-        )
-        .unwrap();
+        let (mut fast, mut exact) = fast_and_exact(sc.reference, settings);
         let (mut answered, mut tight) = (0, 0);
         for (t, x) in run.log.t.iter().zip(&run.log.x) {
             let (path, exact_compared) = compare(&mut fast, &mut exact, *t, x);
@@ -120,7 +127,6 @@ fn closed_loop_states_match_exact_solution() {
 fn same_closed_loop_as_clarabel_only() {
     // The fast path changes who solves, not the answer: the closed loops agree to the
     // accuracy of the solutions (1e-6 relative per move), far below the tracking error.
-    let m = model();
     let sc = Scenario {
         duration: 20.0,
         wind: WindSpec::Sine,
@@ -130,16 +136,7 @@ fn same_closed_loop_as_clarabel_only() {
         horizon: 20,
         ..MpcSettings::default()
     };
-    let mut a = Mpc::new(m, sc.reference, settings).unwrap();
-    let mut b = Mpc::new(
-        m,
-        sc.reference,
-        MpcSettings {
-            fast_path: false,
-            ..settings
-        },
-    )
-    .unwrap();
+    let (mut a, mut b) = fast_and_exact(sc.reference, settings);
     let ra = simulate(&mut a, &sc).unwrap();
     let rb = simulate(&mut b, &sc).unwrap();
     let mut worst: f64 = 0.0;
@@ -224,11 +221,9 @@ proptest! {
         dx in -2.0f64..2.0, dz in -2.0f64..2.0, vx in -3.0f64..3.0, vz in -2.5f64..2.5,
         phi in -0.4f64..0.4, theta in -0.4f64..0.4, t in 0.0f64..60.0, soft in any::<bool>(),
     ) {
-        let m = model();
         let reference = AnyReference::Figure8(Figure8::default());
         let settings = MpcSettings { horizon: 15, vz_soft: soft, ..MpcSettings::default() };
-        let mut fast = Mpc::new(m, reference, settings).unwrap();
-        let mut exact = Mpc::new(m, reference, MpcSettings { fast_path: false, ..settings }).unwrap();
+        let (mut fast, mut exact) = fast_and_exact(reference, settings);
         let r = reference.sample(t);
         let mut x = State::zeros();
         x.fixed_rows_mut::<3>(0).copy_from(&r.pos);
@@ -250,7 +245,6 @@ proptest! {
 fn admm_guided_cold_starts_match_exact_solution() {
     use quad_ctrl::fastpath::{FastOutcome, FastSettings};
     use rand::{Rng, SeedableRng};
-    let m = model();
     let reference = AnyReference::Figure8(Figure8::default());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     let (mut cases, mut via_admm, mut tight) = (0, 0, 0);
@@ -275,16 +269,7 @@ fn admm_guided_cold_starts_match_exact_solution() {
             x[5] = rng.random_range(-2.0..2.0);
             x[6] = rng.random_range(-0.3..0.3);
             x[7] = rng.random_range(-0.3..0.3);
-            let mut fast = Mpc::new(m, reference, settings).unwrap();
-            let mut exact = Mpc::new(
-                m,
-                reference,
-                MpcSettings {
-                    fast_path: false,
-                    ..settings
-                },
-            )
-            .unwrap();
+            let (mut fast, mut exact) = fast_and_exact(reference, settings);
             let (path, compared) = compare(&mut fast, &mut exact, t, &x);
             cases += 1;
             tight += usize::from(compared);
@@ -323,16 +308,7 @@ fn fast_path_with_a_disturbance_matches_exact_solution() {
     let mut recorder = Mpc::new(m, sc.reference, settings).unwrap();
     let run = simulate(&mut recorder, &sc).unwrap();
     let force = nalgebra::Vector3::new(1.5, -0.8, 0.6);
-    let mut fast = Mpc::new(m, sc.reference, settings).unwrap();
-    let mut exact = Mpc::new(
-        m,
-        sc.reference,
-        MpcSettings {
-            fast_path: false,
-            ..settings
-        },
-    )
-    .unwrap();
+    let (mut fast, mut exact) = fast_and_exact(sc.reference, settings);
     fast.set_disturbance(force).unwrap();
     exact.set_disturbance(force).unwrap();
     assert!(fast
