@@ -13,8 +13,8 @@
 //! from one timed pass over the recorded states (wall-clock).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use quad_ctrl::mpc::{Mpc, MpcSettings};
-use quad_ctrl::scenario::Scenario;
+use quad_ctrl::control::mpc::{Mpc, MpcSettings};
+use quad_ctrl::sim::scenario::Scenario;
 use quad_ctrl::sim::simulate;
 use quad_dyn::{Quadrotor, State};
 use std::hint::black_box;

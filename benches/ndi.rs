@@ -3,10 +3,10 @@
 //! `cargo bench --bench ndi -- --warm-up-time 1 --measurement-time 3`
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use quad_ctrl::andi::{Andi, AndiSettings};
-use quad_ctrl::ndi::{Ndi, NdiSettings};
-use quad_ctrl::scenario::Scenario;
-use quad_ctrl::sensors::Sensors;
+use quad_ctrl::control::andi::{Andi, AndiSettings};
+use quad_ctrl::control::ndi::{Ndi, NdiSettings};
+use quad_ctrl::sim::scenario::Scenario;
+use quad_ctrl::sim::sensors::Sensors;
 use quad_ctrl::sim::simulate;
 use quad_ctrl::{Controller, Observation};
 use quad_dyn::{Quadrotor, Reference, State};

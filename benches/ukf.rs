@@ -3,9 +3,9 @@
 //! propagations, then the 12-component update), with seeded noisy measurements.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use quad_ctrl::estimation::SensorNoise;
 use quad_ctrl::estimation::{MeasurementSet, WindUkf, WindUkfSettings};
-use quad_ctrl::scenario::SensorNoise;
-use quad_ctrl::sensors::Sensors;
+use quad_ctrl::sim::sensors::Sensors;
 use quad_dyn::{Params, Quadrotor, State};
 use std::hint::black_box;
 

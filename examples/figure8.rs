@@ -3,14 +3,17 @@
 //! ```text
 //! cargo run --release --example figure8 -- --ctrl andi
 //! cargo run --release --example figure8 -- --ctrl mpc --horizon 50 --wind band --csv out.csv
+//! cargo run --release --example figure8 -- --ctrl ndi --set max_tilt=0.9 --set kp=30
 //! ```
+//!
+//! The controller is built by `quad_ctrl::factory` from the flags and every `--set
+//! key=value` (the same option names as Python's `simulate`).
 #![allow(clippy::print_stdout)]
 
 use clap::{Parser, ValueEnum};
-use quad_ctrl::scenario::{Scenario, WindSpec};
-use quad_ctrl::sim::{simulate, SimResult};
-use quad_ctrl::Controller;
-use quad_dyn::Quadrotor;
+use quad_ctrl::control::mpc::Mpc;
+use quad_ctrl::factory::{ControllerKind, ControllerSpec, OptValue, Options, Setup};
+use quad_ctrl::sim::{simulate, Scenario, SimResult, WindSpec};
 use std::io::Write;
 use std::process::ExitCode;
 
@@ -71,31 +74,49 @@ struct Args {
     /// eq. 6.16 set (velocities and Euler rates; the wind is then not observable).
     #[arg(long, value_enum, default_value = "full")]
     measurement: Meas,
+    /// Any controller option as key=value (repeatable), e.g. `--set max_tilt=0.9`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
     /// Write the whole log as CSV to this path.
     #[arg(long)]
     csv: Option<std::path::PathBuf>,
 }
 
-fn build(args: &Args, sc: &Scenario) -> Result<Box<dyn Controller>, String> {
-    let model = Quadrotor::new(sc.params).map_err(|e| e.to_string())?;
-    let opts = quad_ctrl::factory::Options {
-        dt: sc.control_dt(),
-        horizon: args.horizon,
-        state_constraints: !args.no_state_constraints,
-        fast_path: !args.no_fast_path,
-        offset_free: args.offset_free,
-        measurement: match args.measurement {
-            Meas::Full => quad_ctrl::estimation::MeasurementSet::Full,
-            Meas::Report => quad_ctrl::estimation::MeasurementSet::Report,
-        },
+/// The controller's settings from the flags and the `--set` options, through the factory.
+fn spec(args: &Args, setup: &Setup) -> Result<ControllerSpec, String> {
+    let kind = match args.ctrl {
+        Ctrl::Lqr => ControllerKind::Lqr,
+        Ctrl::Ndi => ControllerKind::Ndi,
+        Ctrl::Andi => ControllerKind::Andi,
+        Ctrl::Mpc => ControllerKind::Mpc,
     };
-    let name = match args.ctrl {
-        Ctrl::Lqr => "lqr",
-        Ctrl::Ndi => "ndi",
-        Ctrl::Andi => "andi",
-        Ctrl::Mpc => "mpc",
-    };
-    quad_ctrl::factory::build(name, model, sc, &opts).map_err(|e| e.to_string())
+    let mut o = Options::new();
+    match kind {
+        ControllerKind::Mpc => {
+            o.insert(
+                "horizon",
+                OptValue::Int(i64::try_from(args.horizon).map_err(|e| e.to_string())?),
+            );
+            o.insert(
+                "state_constraints",
+                OptValue::Bool(!args.no_state_constraints),
+            );
+            o.insert("fast_path", OptValue::Bool(!args.no_fast_path));
+            o.insert("offset_free", OptValue::Bool(args.offset_free));
+        }
+        ControllerKind::Andi => {
+            let m = match args.measurement {
+                Meas::Full => "full",
+                Meas::Report => "report",
+            };
+            o.insert("measurement", OptValue::Str(m.into()));
+        }
+        _ => {}
+    }
+    for pair in &args.set {
+        o.insert_assignment(pair).map_err(|e| e.to_string())?;
+    }
+    ControllerSpec::parse(kind, setup, o).map_err(|e| e.to_string())
 }
 
 fn write_csv(path: &std::path::Path, r: &SimResult) -> std::io::Result<()> {
@@ -157,8 +178,9 @@ fn main() -> ExitCode {
         eprintln!("error: {e}");
         return ExitCode::from(2);
     }
-    let mut ctrl = match build(&args, &sc) {
-        Ok(c) => c,
+    let setup = Setup::from_scenario(&sc);
+    let spec = match spec(&args, &setup) {
+        Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(2);
@@ -166,31 +188,32 @@ fn main() -> ExitCode {
     };
     // The MPC is built concretely so that its solver statistics can be printed.
     let mut mpc_stats = None;
-    let result = if let Ctrl::Mpc = args.ctrl {
-        let mut mpc = match quad_ctrl::mpc::Mpc::new(
-            Quadrotor::new(sc.params).expect("validated above"),
-            sc.reference,
-            quad_ctrl::mpc::MpcSettings {
-                horizon: args.horizon,
-                dt: sc.control_dt(),
-                state_constraints: !args.no_state_constraints,
-                limits: sc.limits,
-                fast_path: !args.no_fast_path,
-                offset_free: args.offset_free,
-                ..Default::default()
-            },
-        ) {
-            Ok(m) => m,
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(2);
-            }
-        };
-        let r = simulate(&mut mpc, &sc);
-        mpc_stats = Some((mpc.path_counts(), mpc.status_counts()));
-        r
-    } else {
-        simulate(ctrl.as_mut(), &sc)
+    let built = match spec {
+        ControllerSpec::Mpc(s) => setup
+            .model()
+            .and_then(|m| Mpc::new(m, setup.reference, s))
+            .map(|m| (None, Some(m))),
+        other => other.build(&setup).map(|c| (Some(c), None)),
+    };
+    let (name, result) = match built {
+        Ok((_, Some(mut mpc))) => {
+            let r = simulate(&mut mpc, &sc);
+            mpc_stats = Some((
+                mpc.path_counts(),
+                mpc.status_counts(),
+                mpc.settings().horizon,
+            ));
+            ("mpc", r)
+        }
+        Ok((Some(mut c), _)) => {
+            let r = simulate(c.as_mut(), &sc);
+            (c.name(), r)
+        }
+        Ok((None, None)) => unreachable!("one of the two is built"),
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
     };
     let res = match result {
         Ok(r) => r,
@@ -202,11 +225,7 @@ fn main() -> ExitCode {
     let m = &res.metrics;
     println!(
         "quadrs figure-8: ctrl={} duration={} s wind={:?} seed={} rate={} Hz",
-        ctrl.name(),
-        sc.duration,
-        args.wind,
-        sc.seed,
-        sc.control_rate
+        name, sc.duration, args.wind, sc.seed, sc.control_rate
     );
     println!();
     println!("| metric | x | y | z |");
@@ -230,8 +249,8 @@ fn main() -> ExitCode {
     );
     println!("time in saturation    : {:.2} s", m.saturation_time);
     println!(
-        "max |vz|              : {:.3} m/s (limit 1.5)",
-        m.max_abs_vz
+        "max |vz|              : {:.3} m/s (requirement {})",
+        m.max_abs_vz, sc.vz_limit
     );
     println!("control effort        : {:.2} N^2 s", m.control_effort);
     match m.wind_est_rms {
@@ -253,10 +272,10 @@ fn main() -> ExitCode {
             ""
         }
     );
-    if let Some((paths, status)) = mpc_stats {
+    if let Some((paths, status, horizon)) = mpc_stats {
         println!(
             "MPC paths (N = {})    : unconstrained {}, active set {} ({} from the ADMM guess), Clarabel {} (fast share {:.1} %)",
-            args.horizon,
+            horizon,
             paths.unconstrained,
             paths.active_set,
             paths.admm,

@@ -11,9 +11,9 @@
 //! with many active bounds) five times from a reset controller, and prints which path
 //! answered and the fast path's outcome (ADMM iterations, corrections, active rows).
 
-use quad_ctrl::mpc::exact::{active_set, solve_on_active_set};
-use quad_ctrl::mpc::{Mpc, MpcSettings};
-use quad_ctrl::scenario::Scenario;
+use quad_ctrl::control::mpc::exact::{active_set, solve_on_active_set};
+use quad_ctrl::control::mpc::{Mpc, MpcSettings};
+use quad_ctrl::sim::scenario::Scenario;
 use quad_ctrl::sim::simulate;
 use quad_dyn::{Quadrotor, State};
 use std::time::Instant;
@@ -126,7 +126,7 @@ fn sweep(horizon: usize, stride: usize) -> Res<()> {
             let l = qp.layout;
             let mut real_active = false;
             for (r, y) in act.iter().zip(&exs.multipliers) {
-                if !(l.soft && *r >= l.vz_row && (*r - l.vz_row) % 3 == 2) {
+                if !(l.soft() && *r >= l.vz_row && (*r - l.vz_row) % 3 == 2) {
                     real_active = true;
                 }
                 if *r >= l.vz_row {
@@ -167,7 +167,7 @@ fn sweep(horizon: usize, stride: usize) -> Res<()> {
 }
 
 fn cold(horizon: usize, sigma: f64, max_iter: usize) -> Res<()> {
-    use quad_ctrl::controller::Controller;
+    use quad_ctrl::control::controller::Controller;
     let sc = Scenario::s1();
     let model = Quadrotor::new(sc.params)?;
     let mut settings = MpcSettings {

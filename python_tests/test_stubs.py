@@ -90,6 +90,8 @@ def test_class_members_match():
     _, _, classes = _stub_top_level()
     for cname, node in classes.items():
         cls = getattr(_quadrs, cname)
+        if issubclass(cls, BaseException):
+            continue  # exception classes: no members of their own (test_exception_tree)
         stub_members = {}
         for item in node.body:
             if isinstance(item, ast.FunctionDef):
@@ -106,6 +108,31 @@ def test_class_members_match():
         for n in stub_members:
             if n.startswith("__"):
                 assert hasattr(cls, n), (cname, n)
+
+
+def test_exception_tree_matches_the_stub():
+    """Every exception class of the stub exists with the stub's bases, in that order, and
+    the runtime module has no exception class the stub does not declare."""
+    _, _, classes = _stub_top_level()
+    stub_exc = {
+        name: [ast.unparse(b) for b in node.bases]
+        for name, node in classes.items()
+        if issubclass(getattr(_quadrs, name), BaseException)
+    }
+    assert set(stub_exc) == {
+        "QuadrsError", "ConfigError", "DimensionError", "SizeLimitError", "SolverError",
+        "InternalError",
+    }
+    for name, bases in stub_exc.items():
+        cls = getattr(_quadrs, name)
+        assert [b.__name__ for b in cls.__bases__] == bases, name
+        assert cls.__module__ == "quadrs", name
+        assert cls.__doc__, name
+    runtime_exc = {
+        n for n in dir(_quadrs)
+        if isinstance(getattr(_quadrs, n), type) and issubclass(getattr(_quadrs, n), BaseException)
+    }
+    assert runtime_exc == set(stub_exc)
 
 
 def test_constructor_signatures_match():

@@ -36,6 +36,21 @@ pub enum CtrlError {
     /// The QP solver could not be set up (message from the solver).
     #[error("QP solver setup failed: {0}")]
     SolverSetup(String),
+    /// A request would allocate more memory than the stated limit (checked before
+    /// allocating; see [`crate::sim::log::MAX_LOG_BYTES`]).
+    #[error("{what} would need {bytes} bytes, over the limit of {limit} bytes")]
+    TooLarge {
+        /// What was too large, naming the argument (for example "the log of `duration`").
+        what: &'static str,
+        /// Bytes the request needs.
+        bytes: u128,
+        /// The limit (bytes).
+        limit: u128,
+    },
+    /// The run was cancelled from another thread ([`crate::sim::Cancel`]), for example
+    /// by Ctrl-C in Python.
+    #[error("interrupted")]
+    Interrupted,
 }
 
 /// Fail with [`CtrlError::NonFiniteObservation`] unless every entry is finite.

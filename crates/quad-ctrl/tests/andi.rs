@@ -1,9 +1,9 @@
 //! ANDI: closed-loop S1 targets against NDI with the same gains, the wind estimate,
 //! and the defined behaviour on bad measurements and inputs.
 
-use quad_ctrl::andi::{Andi, AndiSettings};
-use quad_ctrl::ndi::{Ndi, NdiSettings};
-use quad_ctrl::scenario::Scenario;
+use quad_ctrl::control::andi::{Andi, AndiSettings};
+use quad_ctrl::control::ndi::{Ndi, NdiSettings};
+use quad_ctrl::sim::scenario::Scenario;
 use quad_ctrl::sim::simulate;
 use quad_ctrl::{Controller, CtrlError, Observation};
 use quad_dyn::prelude::*;

@@ -1,9 +1,9 @@
-//! The ultimate-bound sweep (report 4.5 / 6.6, `quad_ctrl::bound`): against linear
+//! The ultimate-bound sweep (report 4.5 / 6.6, `quad_ctrl::studies::bound`): against linear
 //! theory for the LQR (mean V against trace(P S), V growing as sigma^2), and the refusal
 //! of closed loops that are not asymptotically stable.
 
-use quad_ctrl::bound::{ultimate_bound, BoundSettings};
-use quad_ctrl::estimation::MeasurementSet;
+use quad_ctrl::factory::{FactoryError, OptValue};
+use quad_ctrl::studies::bound::{ultimate_bound, BoundSettings};
 use quad_ctrl::CtrlError;
 
 #[test]
@@ -43,12 +43,14 @@ fn ultimate_bound_refuses_a_closed_loop_that_is_not_asymptotically_stable() {
         ..BoundSettings::default()
     };
     assert!(ultimate_bound("andi", &[0.01], &settings).is_ok());
-    settings.options.measurement = MeasurementSet::Report;
+    settings
+        .options
+        .insert("measurement", OptValue::Str("report".into()));
     match ultimate_bound("andi", &[0.01], &settings) {
-        Err(CtrlError::InvalidSetting {
+        Err(FactoryError::Ctrl(CtrlError::InvalidSetting {
             name: "controller",
             reason,
-        }) => assert!(reason.contains("not asymptotically stable"), "{reason}"),
+        })) => assert!(reason.contains("not asymptotically stable"), "{reason}"),
         other => panic!("expected a setting error, got {other:?}"),
     }
 }

@@ -1,10 +1,10 @@
 //! `Ndi::step` and `Andi::step` perform no heap allocation after construction (counting
 //! global allocator), over 15 s of S1 with a few bad observations.
 
-use quad_ctrl::andi::{Andi, AndiSettings};
-use quad_ctrl::ndi::{Ndi, NdiSettings};
-use quad_ctrl::scenario::Scenario;
-use quad_ctrl::sensors::Sensors;
+use quad_ctrl::control::andi::{Andi, AndiSettings};
+use quad_ctrl::control::ndi::{Ndi, NdiSettings};
+use quad_ctrl::sim::scenario::Scenario;
+use quad_ctrl::sim::sensors::Sensors;
 use quad_ctrl::{Controller, Observation};
 use quad_dyn::prelude::*;
 

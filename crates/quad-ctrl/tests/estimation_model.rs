@@ -2,12 +2,12 @@
 //! structured propagation, agreement with the 1 ms plant, and input checks.
 
 use nalgebra::{SMatrix, Vector3};
+use quad_ctrl::estimation::ukf::{map_set, sigma_points, ProcessModel, SigmaPoints};
+use quad_ctrl::estimation::SensorNoise;
 use quad_ctrl::estimation::{
     AugState, AugmentedModel, BlockSigmas, MeasurementSet, WindUkf, WindUkfSettings, FACTOR_ORDER,
     IDX_WIND, NZ,
 };
-use quad_ctrl::scenario::SensorNoise;
-use quad_ctrl::ukf::{map_set, sigma_points, ProcessModel, SigmaPoints};
 use quad_ctrl::CtrlError;
 use quad_dyn::{rk4_step, Params, Quadrotor, State};
 use rand::{Rng, SeedableRng};

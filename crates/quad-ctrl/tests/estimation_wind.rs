@@ -12,7 +12,7 @@
 
 use nalgebra::Vector3;
 use quad_ctrl::estimation::{MeasurementSet, WindUkf, WindUkfSettings};
-use quad_ctrl::scenario::Scenario;
+use quad_ctrl::sim::scenario::Scenario;
 use quad_ctrl::sim::simulate;
 use quad_ctrl::{Controller, CtrlError, Observation};
 use quad_dyn::{Disturbance, Input, Quadrotor, Reference, State, StateExt};
@@ -154,7 +154,7 @@ fn s1_report_set_cannot_split_tilt_from_wind() {
         };
         let scenario = Scenario {
             duration: 40.0,
-            wind: quad_ctrl::scenario::WindSpec::None,
+            wind: quad_ctrl::sim::scenario::WindSpec::None,
             reference: quad_dyn::AnyReference::Hover(
                 quad_dyn::Hover::new(Vector3::zeros(), 0.0).unwrap(),
             ),

@@ -7,12 +7,9 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
-use quad_ctrl::fastpath::{FastMpc, FastOutcome, FastSettings, VzBound};
-use quad_ctrl::linalg::dare;
-use quad_ctrl::lqr::{REPORT_Q, REPORT_R};
-use quad_dyn::{
-    discrete_hover_model, Figure8, Input, MatA, MatB, Params, Quadrotor, Reference, State,
-};
+use quad_ctrl::control::lqr::{LqrDesign, REPORT_Q, REPORT_R};
+use quad_ctrl::control::mpc::fast::{FastMpc, FastOutcome, FastSettings, VzBound};
+use quad_dyn::{Figure8, Input, MatA, MatB, Params, Quadrotor, Reference, State};
 
 mod common;
 
@@ -20,6 +17,7 @@ mod common;
 static GLOBAL: common::Counting = common::Counting;
 
 struct Setup {
+    design: LqrDesign,
     a: MatA,
     b: MatB,
     p: MatA,
@@ -31,21 +29,15 @@ struct Setup {
 
 fn setup() -> Setup {
     let m = Quadrotor::new(Params::default()).unwrap();
-    let (a, b) = discrete_hover_model(&m, 0.0, 0.02).unwrap();
+    let design = LqrDesign::new(&m, 0.0, &REPORT_Q, &REPORT_R, 0.02).unwrap();
     let q = State::from_column_slice(&REPORT_Q);
     let r = Input::from_column_slice(&REPORT_R);
-    let sol = dare(
-        &a,
-        &b,
-        &nalgebra::SMatrix::from_diagonal(&q),
-        &nalgebra::SMatrix::from_diagonal(&r),
-    )
-    .unwrap();
     let h = m.params().hover_thrust();
     Setup {
-        a,
-        b,
-        p: sol.p,
+        design,
+        a: design.ad,
+        b: design.bd,
+        p: design.p,
         q,
         r,
         du_lo: 0.0625 * h - h,
@@ -266,10 +258,7 @@ fn fast(s: &Setup, n: usize, vz: VzBound) -> FastMpc {
 }
 
 fn fast_with(s: &Setup, n: usize, vz: VzBound, settings: FastSettings) -> FastMpc {
-    FastMpc::new(
-        &s.a, &s.b, &s.q, &s.r, &s.p, n, s.du_lo, s.du_hi, vz, settings,
-    )
-    .unwrap()
+    FastMpc::new(&s.design, &s.q, &s.r, n, s.du_lo, s.du_hi, vz, settings).unwrap()
 }
 
 fn figure8_refs(t: f64, n: usize) -> Vec<State> {
@@ -424,7 +413,7 @@ fn aggressive_starts_match_reference_or_decline() {
 
 /// Active set of a reference plan: rotors at a bound, vz at +-1.5 or beyond (relaxed).
 fn hand_over(s: &Setup, fp: &mut FastMpc, x0: &State, plan: &DVector<f64>, n: usize) {
-    use quad_ctrl::fastpath::Constraint;
+    use quad_ctrl::control::mpc::fast::Constraint;
     let mut active = Vec::new();
     let mut relaxed = Vec::new();
     let mut x = *x0;

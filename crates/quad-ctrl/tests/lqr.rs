@@ -1,8 +1,8 @@
 //! LQR: gain against an independent DARE solve, closed loop on S1, bad input, allocations.
 
 use nalgebra::{DMatrix, SMatrix};
-use quad_ctrl::lqr::{Lqr, LqrSettings, REPORT_Q, REPORT_R};
-use quad_ctrl::scenario::Scenario;
+use quad_ctrl::control::lqr::{Lqr, LqrSettings, REPORT_Q, REPORT_R};
+use quad_ctrl::sim::scenario::Scenario;
 use quad_ctrl::sim::simulate;
 use quad_ctrl::{Controller, Observation};
 use quad_dyn::{discrete_hover_model, AnyReference, Params, Quadrotor, State};
@@ -89,7 +89,7 @@ fn hover_regulation_from_offset() {
     let mut lqr = Lqr::new(m, reference, LqrSettings::default()).unwrap();
     let mut sc = Scenario::s1();
     sc.reference = reference;
-    sc.wind = quad_ctrl::scenario::WindSpec::None;
+    sc.wind = quad_ctrl::sim::scenario::WindSpec::None;
     sc.duration = 15.0;
     let res = simulate(&mut lqr, &sc).unwrap();
     let x = res.log.x.last().unwrap();

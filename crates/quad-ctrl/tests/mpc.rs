@@ -3,11 +3,11 @@
 //! exact solution on Clarabel's active set on recorded closed-loop states.
 
 use nalgebra::{SMatrix, Vector3};
-use quad_ctrl::fastpath::FastSettings;
+use quad_ctrl::control::mpc::exact::{active_set, solve_on_active_set};
+use quad_ctrl::control::mpc::fast::FastSettings;
+use quad_ctrl::control::mpc::{Mpc, MpcSettings, MpcStatus};
 use quad_ctrl::linalg::dare;
-use quad_ctrl::mpc::exact::{active_set, solve_on_active_set};
-use quad_ctrl::mpc::{Mpc, MpcSettings, MpcStatus};
-use quad_ctrl::scenario::Scenario;
+use quad_ctrl::sim::scenario::Scenario;
 use quad_ctrl::sim::simulate;
 use quad_ctrl::{Controller, CtrlError, Observation};
 use quad_dyn::{
@@ -398,7 +398,7 @@ fn first_move_matches_exact_active_set_solution() {
             let l = qp.layout;
             if act
                 .iter()
-                .any(|&r| !(l.soft && r >= l.vz_row && (r - l.vz_row) % 3 == 2))
+                .any(|&r| !(l.soft() && r >= l.vz_row && (r - l.vz_row) % 3 == 2))
             {
                 active_steps += 1;
             }

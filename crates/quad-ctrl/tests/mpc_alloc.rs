@@ -7,7 +7,7 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
-use quad_ctrl::mpc::{Mpc, MpcSettings};
+use quad_ctrl::control::mpc::{Mpc, MpcSettings};
 use quad_dyn::{AnyReference, Figure8, Params, Quadrotor, Reference, State};
 
 mod common;

@@ -5,9 +5,9 @@
 //! bounds exactly.
 
 use proptest::prelude::*;
-use quad_ctrl::mpc::exact::{active_set, solve_on_active_set};
-use quad_ctrl::mpc::{Mpc, MpcSettings, SolvePath};
-use quad_ctrl::scenario::{Scenario, WindSpec};
+use quad_ctrl::control::mpc::exact::{active_set, solve_on_active_set};
+use quad_ctrl::control::mpc::{Mpc, MpcSettings, SolvePath};
+use quad_ctrl::sim::scenario::{Scenario, WindSpec};
 use quad_ctrl::sim::simulate;
 use quad_dyn::{AnyReference, Figure8, Input, Params, Quadrotor, Reference, State};
 
@@ -243,7 +243,7 @@ proptest! {
 /// must come from the predictor.
 #[test]
 fn admm_guided_cold_starts_match_exact_solution() {
-    use quad_ctrl::fastpath::{FastOutcome, FastSettings};
+    use quad_ctrl::control::mpc::fast::{FastOutcome, FastSettings};
     use rand::{Rng, SeedableRng};
     let reference = AnyReference::Figure8(Figure8::default());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);

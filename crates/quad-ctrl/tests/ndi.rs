@@ -1,8 +1,8 @@
 //! NDI: closed-loop S1 figures, hover recovery, bad input, and an independent check
 //! of the dynamic inversion against the model's own derivative.
 
-use quad_ctrl::ndi::{Ndi, NdiSettings};
-use quad_ctrl::scenario::{Scenario, WindSpec};
+use quad_ctrl::control::ndi::{Ndi, NdiSettings};
+use quad_ctrl::sim::scenario::{Scenario, WindSpec};
 use quad_ctrl::sim::simulate;
 use quad_ctrl::{Controller, CtrlError, Observation};
 use quad_dyn::prelude::*;

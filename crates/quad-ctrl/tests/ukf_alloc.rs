@@ -1,8 +1,8 @@
 //! The UKF's predict and update perform no heap allocation (counting allocator).
 
+use quad_ctrl::estimation::SensorNoise;
 use quad_ctrl::estimation::{MeasurementSet, WindUkf, WindUkfSettings};
-use quad_ctrl::scenario::SensorNoise;
-use quad_ctrl::sensors::Sensors;
+use quad_ctrl::sim::sensors::Sensors;
 use quad_dyn::{Params, Quadrotor, State};
 
 mod common;

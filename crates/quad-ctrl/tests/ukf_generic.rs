@@ -3,7 +3,7 @@
 //! the documented error / recovery behaviour.
 
 use nalgebra::{SMatrix, SVector, Vector1};
-use quad_ctrl::ukf::{
+use quad_ctrl::estimation::ukf::{
     sigma_points, unscented_transform, Covariance, MeasurementModel, ProcessModel, SigmaPoints, Ukf,
 };
 use quad_ctrl::CtrlError;

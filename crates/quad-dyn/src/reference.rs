@@ -1,6 +1,7 @@
 //! Reference trajectories: the report's figure-8 (lemniscate of Bernoulli) and hover.
 
 use crate::error::{check_finite, check_positive, DynError};
+use crate::state::{State, IDX_POS, IDX_VEL};
 use nalgebra::Vector3;
 
 /// One sample of a reference: position, velocity, acceleration (inertial) and yaw.
@@ -14,6 +15,19 @@ pub struct RefPoint {
     pub acc: Vector3<f64>,
     /// Yaw angle (rad).
     pub yaw: f64,
+}
+
+impl RefPoint {
+    /// The reference as a state vector: position, velocity and yaw set, every other
+    /// component (roll, pitch, Euler rates) zero. This is the `x_ref` that LQR and the
+    /// MPC track and that the closed-loop log records.
+    pub fn state(&self) -> State {
+        let mut x = State::zeros();
+        x.fixed_rows_mut::<3>(IDX_POS).copy_from(&self.pos);
+        x.fixed_rows_mut::<3>(IDX_VEL).copy_from(&self.vel);
+        x[8] = self.yaw;
+        x
+    }
 }
 
 /// A time-parameterized reference. One required method.

@@ -1,25 +1,28 @@
-//! Controller and estimator objects usable step by step from Python (issue 4 / 6):
-//! `Lqr`, `Ndi`, `Andi`, `Mpc`, `WindUkf`, and `observability_rank`.
+//! Controller and estimator objects stepped from Python: `Lqr`, `Ndi`, `Andi`, `Mpc`,
+//! `WindUkf`.
 //!
-//! Each class wraps the Rust type; its settings come from the same option parsing
-//! as `simulate` ([`crate::factory`]), so a keyword means the same thing in both.
+//! Each class wraps the Rust type. Its settings come from the one factory
+//! ([`quad_ctrl::factory::ControllerSpec::parse`]), the same option parsing as
+//! `simulate`, so a keyword means the same thing in both; the constructor arguments
+//! (`dt`, `reference`, `params`) make the [`Setup`] the defaults are taken from.
 
 use crate::convert::{finite, mat_to_py, positive, vec_to_py, vector};
-use crate::errors::{value_error, IntoPyResult};
-use crate::factory::{mpc_settings, ndi_settings, Options};
+use crate::errors::IntoPyResult;
+use crate::interrupt::guarded;
 use crate::params::PyParams;
 use crate::sim::{options_from_dict, reference_arg};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use quad_ctrl::andi::{Andi, AndiSettings};
-use quad_ctrl::estimation::{self, MeasurementSet, WindUkf, WindUkfSettings};
-use quad_ctrl::fastpath::{DeclineReason, FastOutcome};
-use quad_ctrl::lqr::{Lqr, LqrSettings};
-use quad_ctrl::mpc::Mpc;
-use quad_ctrl::ndi::Ndi;
+use quad_ctrl::control::andi::Andi;
+use quad_ctrl::control::lqr::Lqr;
+use quad_ctrl::control::mpc::fast::{DeclineReason, FastOutcome};
+use quad_ctrl::control::mpc::Mpc;
+use quad_ctrl::control::ndi::Ndi;
+use quad_ctrl::estimation::{MeasurementSet, WindUkf, WindUkfSettings};
+use quad_ctrl::factory::{ControllerKind, ControllerSpec, OptValue, Options, Setup};
 use quad_ctrl::{Controller, Observation};
-use quad_dyn::{AnyReference, Input, Quadrotor, RotorLimits, State, NU, NX};
+use quad_dyn::{AnyReference, Input, Quadrotor, State, NU, NX};
 
 fn model(params: Option<PyRef<'_, PyParams>>) -> PyResult<Quadrotor> {
     Quadrotor::new(PyParams::or_default(params)).py()
@@ -32,26 +35,58 @@ fn parse_reference(v: Option<&Bound<'_, PyAny>>) -> PyResult<AnyReference> {
     }
 }
 
-fn finish(o: Options, name: &str) -> PyResult<()> {
-    o.finish(name).py()
+/// The setup of a stepped controller: S1's limits, sensors and vz requirement, with
+/// the constructor's control period, reference and parameters.
+fn setup(
+    dt: f64,
+    reference: Option<&Bound<'_, PyAny>>,
+    params: Option<PyRef<'_, PyParams>>,
+) -> PyResult<Setup> {
+    Ok(Setup {
+        params: PyParams::or_default(params),
+        dt: positive("dt", dt)?,
+        reference: parse_reference(reference)?,
+        ..Setup::default()
+    })
+}
+
+/// The settings of `kind` for `setup` with `options`, through the factory.
+fn spec(kind: ControllerKind, setup: &Setup, options: Options) -> PyResult<ControllerSpec> {
+    let s = ControllerSpec::parse(kind, setup, options).py()?;
+    s.validate().py()?;
+    Ok(s)
 }
 
 fn time(t: f64) -> PyResult<f64> {
     finite("t", t)
 }
 
-fn input_or_hover(m: &Quadrotor, u: Option<&Bound<'_, PyAny>>) -> PyResult<Input> {
+fn input_or(u: Option<&Bound<'_, PyAny>>, default: Input) -> PyResult<Input> {
     match u {
         Some(u) if !u.is_none() => vector::<NU>("last_input", u),
-        _ => Ok(m.hover_input()),
+        _ => Ok(default),
     }
+}
+
+/// `control(x, t)` of a controller that uses the true state (LQR, NDI).
+fn control_true_state<'py, C: Controller>(
+    py: Python<'py>,
+    c: &mut C,
+    x: &Bound<'py, PyAny>,
+    t: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let x: State = vector::<NX>("x", x)?;
+    let t = time(t)?;
+    // LQR and NDI read only the state; the last input is not used.
+    let obs = Observation::perfect(x, Input::zeros());
+    let u = c.step(t, &obs).py()?;
+    Ok(vec_to_py(py, &u))
 }
 
 /// Discrete LQR with saturation on the hover model (report weights by default).
 #[pyclass(name = "Lqr", module = "quadrs._quadrs")]
 pub struct PyLqr {
     inner: Lqr,
-    model: Quadrotor,
 }
 
 #[pymethods]
@@ -68,20 +103,25 @@ impl PyLqr {
         q: Option<&Bound<'_, PyAny>>,
         r: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let m = model(params)?;
-        let mut s = LqrSettings {
-            dt: positive("dt", dt)?,
-            ..LqrSettings::default()
-        };
+        let su = setup(dt, reference, params)?;
+        let mut o = Options::new();
         if let Some(q) = q.filter(|q| !q.is_none()) {
-            s.q = vector::<NX>("q", q)?.into();
+            o.insert(
+                "q",
+                OptValue::Floats(vector::<NX>("q", q)?.as_slice().to_vec()),
+            );
         }
         if let Some(r) = r.filter(|r| !r.is_none()) {
-            s.r = vector::<NU>("r", r)?.into();
+            o.insert(
+                "r",
+                OptValue::Floats(vector::<NU>("r", r)?.as_slice().to_vec()),
+            );
         }
+        let ControllerSpec::Lqr(s) = spec(ControllerKind::Lqr, &su, o)? else {
+            unreachable!("the factory returns the kind asked for")
+        };
         Ok(Self {
-            inner: Lqr::new(m, parse_reference(reference)?, s).py()?,
-            model: m,
+            inner: Lqr::new(su.model().py()?, su.reference, s).py()?,
         })
     }
 
@@ -92,10 +132,7 @@ impl PyLqr {
         x: &Bound<'py, PyAny>,
         t: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let x: State = vector::<NX>("x", x)?;
-        let obs = Observation::perfect(x, self.model.hover_input());
-        let u = self.inner.step(time(t)?, &obs).py()?;
-        Ok(vec_to_py(py, &u))
+        control_true_state(py, &mut self.inner, x, t)
     }
 
     /// Feedback gain K (4, 12): u = u_hover - K (x - x_ref).
@@ -120,7 +157,6 @@ impl PyLqr {
 #[pyclass(name = "Ndi", module = "quadrs._quadrs")]
 pub struct PyNdi {
     inner: Ndi,
-    model: Quadrotor,
 }
 
 #[pymethods]
@@ -136,13 +172,13 @@ impl PyNdi {
         params: Option<PyRef<'_, PyParams>>,
         gains: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let m = model(params)?;
-        let mut o = options_from_dict(gains)?;
-        let s = ndi_settings(&mut o, positive("dt", dt)?, RotorLimits::default()).py()?;
-        finish(o, "ndi")?;
+        let su = setup(dt, reference, params)?;
+        let ControllerSpec::Ndi(s) = spec(ControllerKind::Ndi, &su, options_from_dict(gains)?)?
+        else {
+            unreachable!("the factory returns the kind asked for")
+        };
         Ok(Self {
-            inner: Ndi::new(m, parse_reference(reference)?, s).py()?,
-            model: m,
+            inner: Ndi::new(su.model().py()?, su.reference, s).py()?,
         })
     }
 
@@ -153,10 +189,7 @@ impl PyNdi {
         x: &Bound<'py, PyAny>,
         t: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let x: State = vector::<NX>("x", x)?;
-        let obs = Observation::perfect(x, self.model.hover_input());
-        let u = self.inner.step(time(t)?, &obs).py()?;
-        Ok(vec_to_py(py, &u))
+        control_true_state(py, &mut self.inner, x, t)
     }
 
     /// Forget the integrators.
@@ -169,7 +202,7 @@ impl PyNdi {
 #[pyclass(name = "Andi", module = "quadrs._quadrs")]
 pub struct PyAndi {
     inner: Andi,
-    model: Quadrotor,
+    hover: Input,
 }
 
 #[pymethods]
@@ -187,20 +220,17 @@ impl PyAndi {
         wind_compensation: bool,
         gains: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let m = model(params)?;
-        let dt = positive("dt", dt)?;
+        let su = setup(dt, reference, params)?;
         let mut o = options_from_dict(gains)?;
-        let mut s = AndiSettings {
-            ndi: ndi_settings(&mut o, dt, RotorLimits::default()).py()?,
-            wind_compensation,
-            ..AndiSettings::default()
+        o.insert("measurement", OptValue::Str(measurement.to_string()));
+        o.insert("wind_compensation", OptValue::Bool(wind_compensation));
+        let ControllerSpec::Andi(s) = spec(ControllerKind::Andi, &su, o)? else {
+            unreachable!("the factory returns the kind asked for")
         };
-        finish(o, "andi")?;
-        s.ukf.dt = dt;
-        s.ukf.measurement = MeasurementSet::from_name(measurement).py()?;
+        let m = su.model().py()?;
         Ok(Self {
-            inner: Andi::new(m, parse_reference(reference)?, s).py()?,
-            model: m,
+            inner: Andi::new(m, su.reference, s).py()?,
+            hover: m.hover_input(),
         })
     }
 
@@ -216,11 +246,10 @@ impl PyAndi {
         last_input: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let y: State = vector::<NX>("y", y)?;
-        let u_last = input_or_hover(&self.model, last_input)?;
         let obs = Observation {
             state: y,
             measurement: y,
-            last_input: u_last,
+            last_input: input_or(last_input, self.hover)?,
         };
         let u = self.inner.step(time(t)?, &obs).py()?;
         Ok(vec_to_py(py, &u))
@@ -244,7 +273,8 @@ impl PyAndi {
     }
 }
 
-/// Constrained linear MPC on Clarabel (report ch. 4), QP built once.
+/// Constrained linear MPC (report ch. 4): a certified fast path ahead of Clarabel, the
+/// QP built once.
 #[pyclass(name = "Mpc", module = "quadrs._quadrs")]
 pub struct PyMpc {
     inner: Mpc,
@@ -258,6 +288,7 @@ impl PyMpc {
         text_signature = "(horizon=50, dt=0.02, state_constraints=True, reference='figure8', params=None, **options)"
     )]
     fn new(
+        py: Python<'_>,
         horizon: i64,
         dt: f64,
         state_constraints: bool,
@@ -265,32 +296,54 @@ impl PyMpc {
         params: Option<PyRef<'_, PyParams>>,
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let m = model(params)?;
-        let horizon = usize::try_from(horizon)
-            .map_err(|_| value_error(format!("`horizon` must be >= 1, got {horizon}")))?;
+        let su = setup(dt, reference, params)?;
         let mut o = options_from_dict(options)?;
-        let mut s = mpc_settings(&mut o, positive("dt", dt)?, RotorLimits::default()).py()?;
-        finish(o, "mpc")?;
-        s.horizon = horizon;
-        s.state_constraints = state_constraints;
-        Ok(Self {
-            inner: Mpc::new(m, parse_reference(reference)?, s).py()?,
-        })
+        o.insert("horizon", OptValue::Int(horizon));
+        o.insert("state_constraints", OptValue::Bool(state_constraints));
+        let ControllerSpec::Mpc(s) = spec(ControllerKind::Mpc, &su, o)? else {
+            unreachable!("the factory returns the kind asked for")
+        };
+        let m = su.model().py()?;
+        let inner = guarded(py, || Mpc::new(m, su.reference, s))?.py()?;
+        Ok(Self { inner })
     }
 
-    /// Rotor thrusts (4,) N for the true state `x` (12,) at time `t` (s). GIL released
-    /// while the QP is solved.
+    /// Rotor thrusts (4,) N for the true state `x` (12,) at time `t` (s), GIL released.
+    ///
+    /// With `offset_free=True` the wind UKF is fed `measurement` (12,: every state
+    /// component; default `x`, a perfect sensor) and `last_input`, the thrusts applied
+    /// over the last period (4,) N (default: this MPC's last command, which is what the
+    /// plant applies within the rotor limits). Without it both are checked and unused.
+    #[pyo3(signature = (x, t, measurement=None, last_input=None))]
     fn control<'py>(
         &mut self,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         t: f64,
+        measurement: Option<&Bound<'py, PyAny>>,
+        last_input: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let x: State = vector::<NX>("x", x)?;
+        let y: State = match measurement {
+            Some(m) if !m.is_none() => vector::<NX>("measurement", m)?,
+            _ => x,
+        };
+        let obs = Observation {
+            state: x,
+            measurement: y,
+            last_input: input_or(last_input, self.inner.last_command())?,
+        };
         let t = time(t)?;
         let inner = &mut self.inner;
-        let u = py.detach(|| inner.control(t, &x)).py()?;
+        let u = guarded(py, || inner.step(t, &obs))?.py()?;
         Ok(vec_to_py(py, &u))
+    }
+
+    /// The external force (3,) N held over the prediction: the UKF's estimate with
+    /// `offset_free=True`, else zero.
+    #[getter]
+    fn disturbance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_to_py(py, &self.inner.disturbance())
     }
 
     /// Wall time of the last QP solve (s).
@@ -464,130 +517,6 @@ impl PyWindUkf {
     fn wind<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_to_py(py, &self.inner.wind())
     }
-}
-
-/// Rank of the observability matrix of the 15-state augmented model (12 states + wind
-/// force) linearized at hover, for the measurement set "report" (eq. 6.16: velocities
-/// and Euler rates) or "full" (every state). 15 = fully observable.
-#[pyfunction]
-#[pyo3(signature = (measurement, params=None))]
-pub fn observability_rank(
-    measurement: &str,
-    params: Option<PyRef<'_, PyParams>>,
-) -> PyResult<usize> {
-    let m = model(params)?;
-    let set = MeasurementSet::from_name(measurement).map_err(|_| {
-        value_error(format!(
-            "unknown measurement '{measurement}': expected 'report' or 'full'"
-        ))
-    })?;
-    Ok(estimation::observability_rank(&m, set))
-}
-
-/// Result of `quadrs.ultimate_bound`: one entry per sigma.
-#[pyclass(name = "BoundResult", module = "quadrs._quadrs", frozen)]
-pub struct PyBoundResult {
-    /// Noise standard deviations (N), (k,).
-    #[pyo3(get)]
-    sigma: Py<PyArray1<f64>>,
-    /// Supremum of V = e^T P e after the transient (the report's ultimate bound), (k,).
-    #[pyo3(get)]
-    bound: Py<PyArray1<f64>>,
-    /// Mean of V after the transient, (k,).
-    #[pyo3(get)]
-    mean_v: Py<PyArray1<f64>>,
-    /// Linear-theory prediction trace(P S) of the mean, (k,).
-    #[pyo3(get)]
-    predicted: Py<PyArray1<f64>>,
-    /// Lyapunov matrix P (12, 12) of the sampled closed loop with Q = I.
-    #[pyo3(get)]
-    p: Py<PyArray2<f64>>,
-    /// Sampled closed-loop state matrix A_cl (12, 12).
-    #[pyo3(get)]
-    a_cl: Py<PyArray2<f64>>,
-    /// Controller name.
-    #[pyo3(get)]
-    controller: String,
-}
-
-/// Ultimate-bound sweep (report 4.5 / 6.6): hover under white force noise of each
-/// sigma (N); V(e) = e^T P e with P from the closed-loop Lyapunov equation (Q = I).
-/// Controller options: `horizon` and `state_constraints` (MPC; defaults 50 and True),
-/// `measurement` ("full" | "report", ANDI; default "full"), `fast_path` (MPC; default
-/// True). GIL released while it runs.
-#[pyfunction]
-#[pyo3(signature = (controller, sigmas, duration=60.0, seed=0, hover=None, settle=5.0,
-    horizon=None, state_constraints=None, measurement=None, fast_path=None))]
-#[allow(clippy::too_many_arguments)]
-pub fn ultimate_bound(
-    py: Python<'_>,
-    controller: &str,
-    sigmas: Vec<f64>,
-    duration: f64,
-    seed: i128,
-    hover: Option<&Bound<'_, PyAny>>,
-    settle: f64,
-    horizon: Option<i64>,
-    state_constraints: Option<bool>,
-    measurement: Option<&str>,
-    fast_path: Option<bool>,
-) -> PyResult<PyBoundResult> {
-    let mut s = quad_ctrl::bound::BoundSettings {
-        duration: positive("duration", duration)?,
-        settle: finite("settle", settle)?,
-        seed: u64::try_from(seed).map_err(|_| {
-            value_error(format!(
-                "`seed` must be an integer in [0, 2^64), got {seed}"
-            ))
-        })?,
-        ..Default::default()
-    };
-    if let Some(h) = hover.filter(|h| !h.is_none()) {
-        s.hover = vector::<3>("hover", h)?;
-    }
-    if let Some(n) = horizon {
-        s.options.horizon = usize::try_from(n)
-            .ok()
-            .filter(|n| *n >= 1)
-            .ok_or_else(|| value_error(format!("`horizon` must be an integer >= 1, got {n}")))?;
-    }
-    if let Some(v) = state_constraints {
-        s.options.state_constraints = v;
-    }
-    if let Some(m) = measurement {
-        s.options.measurement = MeasurementSet::from_name(m).map_err(|_| {
-            value_error(format!(
-                "`measurement` must be \"full\" or \"report\", got {m:?}"
-            ))
-        })?;
-    }
-    if let Some(v) = fast_path {
-        s.options.fast_path = v;
-    }
-    if !sigmas.iter().all(|v| v.is_finite() && *v >= 0.0) || sigmas.is_empty() {
-        return Err(value_error(
-            "`sigmas` must be a non-empty sequence of finite values >= 0 (N)",
-        ));
-    }
-    let name = controller.to_string();
-    let r = py
-        .detach(|| quad_ctrl::bound::ultimate_bound(&name, &sigmas, &s))
-        .map_err(|e| match e {
-            quad_ctrl::CtrlError::InvalidSetting {
-                name: "controller",
-                reason,
-            } => value_error(format!("controller '{controller}': {reason}")),
-            other => crate::errors::ctrl_error(other),
-        })?;
-    Ok(PyBoundResult {
-        sigma: crate::convert::slice_to_py(py, &r.sigma).unbind(),
-        bound: crate::convert::slice_to_py(py, &r.bound).unbind(),
-        mean_v: crate::convert::slice_to_py(py, &r.mean_v).unbind(),
-        predicted: crate::convert::slice_to_py(py, &r.predicted).unbind(),
-        p: mat_to_py(py, &r.p).unbind(),
-        a_cl: mat_to_py(py, &r.a_cl).unbind(),
-        controller: name,
-    })
 }
 
 /// A dict of named counters.

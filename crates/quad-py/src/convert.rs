@@ -2,10 +2,11 @@
 //!
 //! Inputs: anything `numpy.asarray(obj, dtype=float64)` accepts (arrays of any
 //! numeric dtype, lists, tuples). The shape must match exactly and every entry must
-//! be finite; otherwise a `ValueError` naming the argument. Outputs: fresh
+//! be finite; otherwise a `quadrs.DimensionError` (shape) or `quadrs.ConfigError`
+//! (NaN/inf, not numeric), both `ValueError`s, naming the argument. Outputs: fresh
 //! C-contiguous float64 arrays (row-major, so matrices read as in the equations).
 
-use crate::errors::value_error;
+use crate::errors::{dimension_error, value_error};
 use nalgebra::{SMatrix, SVector};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{AllowTypeChange, IntoPyArray, IxDyn, PyArray1, PyArray2, PyArrayLike};
@@ -47,7 +48,7 @@ pub fn vector<const N: usize>(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<SV
     let arr = as_array(name, obj)?;
     let view = arr.as_array();
     if view.shape() != [N] {
-        return Err(value_error(format!(
+        return Err(dimension_error(format!(
             "`{name}` must have shape ({N},), got {}",
             shape_str(view.shape())
         )));
@@ -65,7 +66,7 @@ pub fn matrix<const R: usize, const C: usize>(
     let arr = as_array(name, obj)?;
     let view = arr.as_array();
     if view.shape() != [R, C] {
-        return Err(value_error(format!(
+        return Err(dimension_error(format!(
             "`{name}` must have shape ({R}, {C}), got {}",
             shape_str(view.shape())
         )));

@@ -1,17 +1,20 @@
 //! Python bindings of quadrs: the extension module `quadrs._quadrs`, re-exported by
 //! the pure-Python package `quadrs` (crates/quad-py/python/quadrs).
 //!
-//! Layout: [`convert`] is the only numpy <-> nalgebra layer, [`errors`] the only
-//! Rust-error -> Python-exception mapping, [`factory`] the only place where controller
-//! names become controllers; [`model`], [`params`] and [`sim`] are thin wrappers.
+//! Layout: [`convert`] is the only numpy <-> nalgebra layer, [`errors`] the exception
+//! tree and the only Rust-error -> Python-exception mapping, [`interrupt`] the only way
+//! long work runs (interruptible, panics stopped); controllers are built only by
+//! `quad_ctrl::factory`. [`model`], [`params`], [`sim`], [`controllers`] and [`studies`]
+//! are thin wrappers.
 
 pub mod controllers;
 pub mod convert;
 pub mod errors;
-pub mod factory;
+pub mod interrupt;
 pub mod model;
 pub mod params;
 pub mod sim;
+pub mod studies;
 
 use pyo3::prelude::*;
 
@@ -19,6 +22,10 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _quadrs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // Load numpy's C API now: loaded lazily, its first use after a pending Ctrl-C would
+    // fail inside the import.
+    let _ = numpy::PyArray1::<f64>::zeros(m.py(), 0, false);
+    errors::register(m)?;
     m.add_class::<params::PyParams>()?;
     m.add_class::<sim::PySimResult>()?;
     m.add_function(wrap_pyfunction!(model::dynamics, m)?)?;
@@ -34,14 +41,14 @@ fn _quadrs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controllers::PyAndi>()?;
     m.add_class::<controllers::PyMpc>()?;
     m.add_class::<controllers::PyWindUkf>()?;
-    m.add_function(wrap_pyfunction!(controllers::observability_rank, m)?)?;
-    m.add_class::<controllers::PyBoundResult>()?;
-    m.add_function(wrap_pyfunction!(controllers::ultimate_bound, m)?)?;
+    m.add_function(wrap_pyfunction!(studies::observability_rank, m)?)?;
+    m.add_class::<studies::PyBoundResult>()?;
+    m.add_function(wrap_pyfunction!(studies::ultimate_bound, m)?)?;
     Ok(())
 }
 
-/// Names of the controllers this build of quadrs can run (for `simulate`).
+/// Names of the controllers quadrs can run (for `simulate`).
 #[pyfunction]
 fn available_controllers() -> Vec<&'static str> {
-    factory::AVAILABLE.to_vec()
+    quad_ctrl::factory::CONTROLLERS.to_vec()
 }

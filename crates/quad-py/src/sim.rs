@@ -1,22 +1,23 @@
 //! `quadrs.simulate`, `quadrs.simulate_many` and the `SimResult` they return.
 //!
 //! Python arguments are parsed into a pure-Rust [`RunSpec`] first; the run itself
-//! (controller construction and the whole closed loop) happens inside `py.detach`,
-//! with the GIL released, and, for `simulate_many`, on rayon worker threads.
+//! (controller construction and the whole closed loop) happens on a worker thread with
+//! the GIL released ([`crate::interrupt::interruptible`]: Ctrl-C stops it), and, for
+//! `simulate_many`, on rayon worker threads.
 
 use crate::convert::{positive, rows_to_py, slice_to_py, vector};
-use crate::errors::{factory_error, value_error};
-use crate::factory::{build_controller, FactoryError, OptValue, Options};
+use crate::errors::{factory_error, size_error, value_error};
+use crate::interrupt::interruptible;
 use crate::params::PyParams;
 use nalgebra::Vector3;
 use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
-use quad_ctrl::scenario::{Scenario, SensorNoise, WindSpec};
-use quad_ctrl::sim::SimResult;
+use quad_ctrl::estimation::SensorNoise;
+use quad_ctrl::factory::{build, FactoryError, OptValue, Options, Setup};
+use quad_ctrl::sim::log::{SimLog, MAX_LOG_BYTES};
+use quad_ctrl::sim::{simulate_with, Cancel, Scenario, SimResult, WindSpec};
 use quad_dyn::{AnyReference, Hover, Params, NX};
-use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -24,7 +25,7 @@ use std::path::PathBuf;
 /// One closed-loop run, fully specified, without any Python object.
 #[derive(Debug, Clone)]
 pub struct RunSpec {
-    /// Controller name (see [`crate::factory::CONTROLLERS`]).
+    /// Controller name (see [`quad_ctrl::factory::CONTROLLERS`]).
     pub controller: String,
     /// Controller options (consumed by the factory).
     pub options: Options,
@@ -34,15 +35,32 @@ pub struct RunSpec {
     pub controller_params: Option<Params>,
 }
 
-/// Build the controller and run the closed loop (no GIL needed).
-pub fn run(spec: &RunSpec) -> Result<SimResult, FactoryError> {
-    let mut ctrl_scenario = spec.scenario;
+/// Build the controller and run the closed loop (no GIL needed), stopping when
+/// `cancel` is raised.
+pub fn run(spec: &RunSpec, cancel: &Cancel) -> Result<SimResult, FactoryError> {
+    cancel.check()?;
+    let mut setup = Setup::from_scenario(&spec.scenario);
     if let Some(p) = spec.controller_params {
-        ctrl_scenario.params = p;
+        setup.params = p;
     }
-    let mut ctrl = build_controller(&spec.controller, spec.options.clone(), &ctrl_scenario)?;
-    Ok(quad_ctrl::sim::simulate(ctrl.as_mut(), &spec.scenario)?)
+    let mut ctrl = build(&spec.controller, &setup, spec.options.clone())?;
+    Ok(simulate_with(ctrl.as_mut(), &spec.scenario, cancel)?)
 }
+
+/// Bytes of memory a run's log takes: the Rust log and its numpy copy.
+pub fn run_bytes(spec: &RunSpec) -> u128 {
+    2 * SimLog::bytes_for(spec.scenario.control_steps() as u128)
+}
+
+/// Largest total log memory of one `simulate_many` call (bytes): 8 GiB (Rust logs and
+/// their numpy copies).
+pub const MAX_SWEEP_BYTES: u128 = 8 << 30;
+
+/// Largest `workers` of `simulate_many`.
+pub const MAX_WORKERS: i64 = 256;
+
+/// Largest number of configurations of one `simulate_many` call.
+pub const MAX_RUNS: usize = 1_000_000;
 
 /// Convert a Python option value.
 fn opt_value(key: &str, v: &Bound<'_, PyAny>) -> PyResult<OptValue> {
@@ -477,7 +495,8 @@ impl PySimResult {
 
 /// Run `controller` on scenario S1 (or a variant of it) and return the log.
 ///
-/// See the `.pyi` stub for the options. The whole run happens with the GIL released.
+/// See the `.pyi` stub for the options. The run happens on a worker thread with the
+/// GIL released; Ctrl-C stops it (`KeyboardInterrupt`).
 #[pyfunction]
 #[pyo3(signature = (controller, duration=100.0, wind="sine", seed=0, control_rate=50.0, **options))]
 pub fn simulate(
@@ -490,8 +509,23 @@ pub fn simulate(
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PySimResult> {
     let spec = make_spec(controller, duration, wind, seed, control_rate, options)?;
-    let r = py.detach(|| run(&spec)).map_err(factory_error)?;
-    Ok(PySimResult::new(py, &spec.controller, r))
+    check_log_size(&spec)?;
+    let name = spec.controller.clone();
+    let r = interruptible(py, move |cancel| run(&spec, cancel))?.map_err(factory_error)?;
+    Ok(PySimResult::new(py, &name, r))
+}
+
+/// A run's log over [`MAX_LOG_BYTES`] is refused before anything runs.
+fn check_log_size(spec: &RunSpec) -> PyResult<()> {
+    let steps = spec.scenario.control_steps() as u128;
+    let bytes = SimLog::bytes_for(steps);
+    if bytes > MAX_LOG_BYTES {
+        return Err(size_error(format!(
+            "`duration` x `control_rate` = {steps} logged steps would need {bytes} bytes, \
+             over the limit of {MAX_LOG_BYTES} bytes per run"
+        )));
+    }
+    Ok(())
 }
 
 /// Re-raise `e` with `ctx` in front of its message, keeping its type.
@@ -544,10 +578,72 @@ fn spec_from_config(item: &Bound<'_, PyAny>) -> PyResult<RunSpec> {
     make_spec(&controller, duration, &wind, seed, control_rate, Some(&d))
 }
 
+/// Parse the configurations of `simulate_many`, checking their count against
+/// [`MAX_RUNS`] and their total log memory against [`MAX_SWEEP_BYTES`] as they come.
+pub fn specs_from_configs(py: Python<'_>, configs: &Bound<'_, PyAny>) -> PyResult<Vec<RunSpec>> {
+    let mut specs = Vec::new();
+    let mut bytes: u128 = 0;
+    for (i, item) in configs
+        .try_iter()
+        .map_err(|_| value_error("`configs` must be a list of dicts"))?
+        .enumerate()
+    {
+        if i >= MAX_RUNS {
+            return Err(size_error(format!(
+                "`configs` holds more than {MAX_RUNS} configurations (the limit per call)"
+            )));
+        }
+        let spec =
+            spec_from_config(&item?).map_err(|e| with_context(py, e, &format!("configs[{i}]")))?;
+        check_log_size(&spec).map_err(|e| with_context(py, e, &format!("configs[{i}]")))?;
+        bytes = bytes.saturating_add(run_bytes(&spec));
+        if bytes > MAX_SWEEP_BYTES {
+            return Err(size_error(format!(
+                "`configs`: the logs of the first {} runs would need {bytes} bytes, over the \
+                 limit of {MAX_SWEEP_BYTES} bytes per call (logs and their numpy copies)",
+                i + 1
+            )));
+        }
+        specs.push(spec);
+    }
+    Ok(specs)
+}
+
+/// Check `workers` (`None`: one per core) against [`MAX_WORKERS`].
+pub fn workers_arg(workers: Option<i64>) -> PyResult<Option<usize>> {
+    match workers {
+        None => Ok(None),
+        Some(w) if (1..=MAX_WORKERS).contains(&w) => Ok(Some(w as usize)),
+        Some(w) => Err(value_error(format!(
+            "`workers` must be in 1..={MAX_WORKERS} (the cap on threads per call), got {w}"
+        ))),
+    }
+}
+
+/// Run every spec on a rayon pool of `workers` threads (default: one per core), in order;
+/// once `cancel` is raised the remaining runs return `Interrupted` at once.
+pub fn run_all(
+    specs: &[RunSpec],
+    workers: Option<usize>,
+    cancel: &Cancel,
+) -> Result<Vec<Result<SimResult, FactoryError>>, String> {
+    use rayon::prelude::*;
+    let work = || specs.par_iter().map(|s| run(s, cancel)).collect::<Vec<_>>();
+    match workers {
+        None => Ok(work()),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map(|pool| pool.install(work))
+            .map_err(|e| e.to_string()),
+    }
+}
+
 /// Run many configurations (dicts of `simulate` keyword arguments, including
-/// `controller`) in parallel on `workers` threads (default: one per core), GIL
-/// released. Results are in order and identical to one-by-one `simulate` calls
-/// (except the measured compute times).
+/// `controller`) in parallel on `workers` threads (default: one per core, at most
+/// [`MAX_WORKERS`]), GIL released. Results are in order and identical to one-by-one
+/// `simulate` calls (except the measured compute times). Ctrl-C cancels the remaining
+/// runs.
 #[pyfunction]
 #[pyo3(signature = (configs, workers=None))]
 pub fn simulate_many(
@@ -555,37 +651,15 @@ pub fn simulate_many(
     configs: &Bound<'_, PyAny>,
     workers: Option<i64>,
 ) -> PyResult<Vec<PySimResult>> {
-    let mut specs = Vec::new();
-    for (i, item) in configs
-        .try_iter()
-        .map_err(|_| value_error("`configs` must be a list of dicts"))?
-        .enumerate()
-    {
-        let spec =
-            spec_from_config(&item?).map_err(|e| with_context(py, e, &format!("configs[{i}]")))?;
-        specs.push(spec);
-    }
-    let workers = match workers {
-        None => None,
-        Some(w) if w >= 1 => Some(w as usize),
-        Some(w) => return Err(value_error(format!("`workers` must be >= 1, got {w}"))),
-    };
-    let results = py.detach(|| {
-        let work = || specs.par_iter().map(run).collect::<Vec<_>>();
-        match workers {
-            None => Ok(work()),
-            Some(n) => rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build()
-                .map(|pool| pool.install(work)),
-        }
-    });
-    let results = results
-        .map_err(|e| PyRuntimeError::new_err(format!("cannot start worker threads: {e}")))?;
+    let workers = workers_arg(workers)?;
+    let specs = specs_from_configs(py, configs)?;
+    let names: Vec<String> = specs.iter().map(|s| s.controller.clone()).collect();
+    let results = interruptible(py, move |cancel| run_all(&specs, workers, cancel))?
+        .map_err(|e| crate::errors::internal_error(format!("cannot start worker threads: {e}")))?;
     let mut out = Vec::with_capacity(results.len());
-    for (i, (r, spec)) in results.into_iter().zip(&specs).enumerate() {
+    for (i, (r, name)) in results.into_iter().zip(&names).enumerate() {
         let r = r.map_err(|e| with_context(py, factory_error(e), &format!("configs[{i}]")))?;
-        out.push(PySimResult::new(py, &spec.controller, r));
+        out.push(PySimResult::new(py, name, r));
     }
     Ok(out)
 }

@@ -10,13 +10,32 @@ Model functions (``dynamics``, ``rk4_step``, ``figure8``, ``linearize_hover``,
 (``simulate``, ``simulate_many``) run in Rust with the GIL released. Controllers
 (``Lqr``, ``Ndi``, ``Andi``, ``Mpc``) and the wind filter (``WindUkf``) can also be
 stepped from a Python loop. Plots live in
-``quadrs.plot`` (needs matplotlib). Bad input raises ``ValueError`` naming the
-argument.
+``quadrs.plot`` (needs matplotlib; imported on first use).
+
+Errors form one tree (every class is importable from ``quadrs``)::
+
+    QuadrsError(Exception)
+    +-- ConfigError(QuadrsError, ValueError)        bad input or setting
+    |   +-- DimensionError(ConfigError)             an array of the wrong shape
+    |   +-- SizeLimitError(ConfigError, MemoryError)  a size over a stated limit
+    +-- SolverError(QuadrsError, RuntimeError)      a numerical failure on valid input
+    +-- InternalError(QuadrsError, RuntimeError)    a Rust panic stopped at the boundary
+
+Long calls (``simulate``, ``simulate_many``, ``ultimate_bound``) run with the GIL
+released and stop on Ctrl-C with ``KeyboardInterrupt``.
 """
+
+from typing import Any, List
 
 from ._quadrs import (
     Andi,
     BoundResult,
+    ConfigError,
+    DimensionError,
+    InternalError,
+    QuadrsError,
+    SizeLimitError,
+    SolverError,
     Lqr,
     Mpc,
     Ndi,
@@ -39,6 +58,12 @@ from ._quadrs import (
 __all__ = [
     "Andi",
     "BoundResult",
+    "ConfigError",
+    "DimensionError",
+    "InternalError",
+    "QuadrsError",
+    "SizeLimitError",
+    "SolverError",
     "Lqr",
     "Mpc",
     "Ndi",
@@ -57,3 +82,16 @@ __all__ = [
     "simulate_many",
     "ultimate_bound",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """``quadrs.plot`` on first use (PEP 562): matplotlib stays an optional dependency."""
+    if name == "plot":
+        import importlib
+
+        return importlib.import_module(".plot", __name__)
+    raise AttributeError(f"module 'quadrs' has no attribute {name!r}")
+
+
+def __dir__() -> List[str]:
+    return sorted(list(globals()) + ["plot"])

@@ -12,6 +12,12 @@ __version__: str
 __all__ = [
     "Andi",
     "BoundResult",
+    "ConfigError",
+    "DimensionError",
+    "InternalError",
+    "QuadrsError",
+    "SizeLimitError",
+    "SolverError",
     "Lqr",
     "Mpc",
     "Ndi",
@@ -32,6 +38,24 @@ __all__ = [
 ]
 
 _F64 = NDArray[np.float64]
+
+class QuadrsError(Exception):
+    """Base class of every quadrs error."""
+
+class ConfigError(QuadrsError, ValueError):
+    """Bad input or setting (NaN/inf, out of range, unknown name or option, wrong type)."""
+
+class DimensionError(ConfigError):
+    """An array argument of the wrong shape."""
+
+class SizeLimitError(ConfigError, MemoryError):
+    """A size taken from the input (a log, a sweep, a worker count) over a stated limit."""
+
+class SolverError(QuadrsError, RuntimeError):
+    """A numerical computation failed on valid input (Riccati, Lyapunov, QP setup, ...)."""
+
+class InternalError(QuadrsError, RuntimeError):
+    """A Rust panic stopped at the boundary: a bug in quadrs, please report it."""
 _Wind = Literal["none", "sine", "band", "noise"]
 
 @final
@@ -196,7 +220,8 @@ def simulate(
 def simulate_many(
     configs: Sequence[Mapping[str, Any]], workers: Optional[int] = None
 ) -> List[SimResult]:
-    """Run many simulate() configurations in parallel, results in order."""
+    """Run many simulate() configurations in parallel (at most 256 workers), results in
+    order; Ctrl-C cancels the remaining runs."""
 
 def available_controllers() -> List[str]:
     """Controller names this build can run."""
@@ -281,8 +306,19 @@ class Mpc:
         params: Optional[Params] = None,
         **options: Any,
     ) -> "Mpc": ...
-    def control(self, x: ArrayLike, t: float) -> _F64:
-        """Rotor thrusts (4,) N for the true state x (12,) at t (s); GIL released."""
+    def control(
+        self,
+        x: ArrayLike,
+        t: float,
+        measurement: Optional[ArrayLike] = None,
+        last_input: Optional[ArrayLike] = None,
+    ) -> _F64:
+        """Rotor thrusts (4,) N for the true state x (12,) at t (s); GIL released. With
+        offset_free=True the wind UKF is fed `measurement` (12,; default x) and
+        `last_input` (4,) N (default: the last command)."""
+    @property
+    def disturbance(self) -> _F64:
+        """(3,) N force held over the prediction (the UKF's estimate when offset-free)."""
     @property
     def last_solve_time(self) -> float:
         """Wall time of the last QP solve (s)."""
@@ -365,10 +401,8 @@ def ultimate_bound(
     seed: int = 0,
     hover: Optional[ArrayLike] = None,
     settle: float = 5.0,
-    horizon: Optional[int] = None,
-    state_constraints: Optional[bool] = None,
-    measurement: Optional[str] = None,
-    fast_path: Optional[bool] = None,
+    **options: Any,
 ) -> BoundResult:
-    """Ultimate-bound sweep over sigmas (N); GIL released. Controller options: horizon,
-    state_constraints, fast_path (MPC), measurement ("full" | "report", ANDI)."""
+    """Ultimate-bound sweep over sigmas (N); GIL released, Ctrl-C stops it. Every other
+    keyword is a controller option, as in simulate (horizon, state_constraints, fast_path
+    for the MPC, measurement "full" | "report" for ANDI, ...)."""

@@ -38,7 +38,13 @@ import math
 from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
-from matplotlib.figure import Figure
+
+try:
+    from matplotlib.figure import Figure
+except ImportError as e:  # pragma: no cover - exercised only without matplotlib
+    raise ImportError(
+        "quadrs.plot needs matplotlib: pip install matplotlib (or the 'plot' extra of quadrs)"
+    ) from e
 
 __all__ = [
     "plot_tracking",

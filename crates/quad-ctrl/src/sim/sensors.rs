@@ -1,6 +1,6 @@
 //! Noisy state measurements at the control rate.
 
-use crate::scenario::SensorNoise;
+use crate::estimation::SensorNoise;
 use quad_dyn::State;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

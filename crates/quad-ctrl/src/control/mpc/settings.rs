@@ -1,8 +1,52 @@
 //! Settings of the MPC: horizon, weights, constraints and QP-solver options.
 
+use super::fast::FastSettings;
+use crate::control::lqr::validate_lq;
+pub use crate::control::lqr::{REPORT_Q, REPORT_R};
 use crate::error::CtrlError;
-use crate::fastpath::FastSettings;
 use quad_dyn::{RotorLimits, NU, NX};
+
+/// The vertical-speed constraint of the QP, as the QP, its layout and the fast path
+/// see it: the one typed form of the settings' `state_constraints`, `vz_soft`, `vz_max`
+/// and `soft_penalty` ([`MpcSettings::vz_bound`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum VzBound {
+    /// No state constraint (the report's Table 4.1 configuration).
+    None,
+    /// `|vz_k| <= vz_max` (m/s), hard: the QP can be infeasible.
+    Hard {
+        /// Bound (m/s).
+        vz_max: f64,
+    },
+    /// `|vz_k| <= vz_max + sigma_k`, exact penalty `rho sigma_k`: always feasible.
+    Soft {
+        /// Bound (m/s).
+        vz_max: f64,
+        /// Penalty per m/s of violation, per predicted step (cost units).
+        rho: f64,
+    },
+}
+
+impl VzBound {
+    /// The bound (m/s) and, for a soft bound, its penalty; `None` without a bound.
+    pub fn params(&self) -> Option<(f64, Option<f64>)> {
+        match *self {
+            Self::None => None,
+            Self::Hard { vz_max } => Some((vz_max, None)),
+            Self::Soft { vz_max, rho } => Some((vz_max, Some(rho))),
+        }
+    }
+
+    /// Whether there is a bound at all.
+    pub fn is_some(&self) -> bool {
+        !matches!(self, Self::None)
+    }
+
+    /// Whether the bound is soft.
+    pub fn is_soft(&self) -> bool {
+        matches!(self, Self::Soft { .. })
+    }
+}
 
 /// Every setting of [`super::Mpc`], with the report's values as defaults.
 ///
@@ -56,7 +100,7 @@ pub struct MpcSettings {
     /// Clarabel's time limit per solve (s); on expiry the fallback applies. Default infinity
     /// (deterministic runs); a deployment sets it below the control period.
     pub time_limit: f64,
-    /// Answer from the certified fast path ([`crate::fastpath`]) when it can, with
+    /// Answer from the certified fast path ([`super::fast`]) when it can, with
     /// Clarabel behind it. Default true; false uses Clarabel on every step.
     pub fast_path: bool,
     /// Fast-path settings (active-set size, corrections, KKT tolerances).
@@ -69,13 +113,6 @@ pub struct MpcSettings {
     /// disturbance model). [`super::Mpc::set_disturbance`] sets `d` by hand instead.
     pub offset_free: bool,
 }
-
-/// Report eq. 4.30.
-pub const REPORT_Q: [f64; NX] = [
-    100.0, 100.0, 50.0, 5.0, 5.0, 5.0, 15.0, 15.0, 15.0, 1.0, 1.0, 1.0,
-];
-/// Report eq. 4.31.
-pub const REPORT_R: [f64; NU] = [1e-3; NU];
 
 impl Default for MpcSettings {
     fn default() -> Self {
@@ -110,6 +147,20 @@ fn bad(name: &'static str, reason: &'static str) -> CtrlError {
 pub const MAX_HORIZON: usize = 10_000;
 
 impl MpcSettings {
+    /// The vertical-speed constraint in its typed form.
+    pub fn vz_bound(&self) -> VzBound {
+        match (self.state_constraints, self.vz_soft) {
+            (false, _) => VzBound::None,
+            (true, false) => VzBound::Hard {
+                vz_max: self.vz_max,
+            },
+            (true, true) => VzBound::Soft {
+                vz_max: self.vz_max,
+                rho: self.soft_penalty,
+            },
+        }
+    }
+
     /// The report's control-constraints-only configuration (Table 4.1).
     pub fn control_only() -> Self {
         Self {
@@ -127,18 +178,7 @@ impl MpcSettings {
         if self.horizon > MAX_HORIZON {
             return Err(bad("horizon", "must be <= 10000"));
         }
-        if !(self.dt.is_finite() && self.dt > 0.0) {
-            return Err(bad("dt", "must be finite and > 0"));
-        }
-        if !self.q.iter().all(|v| v.is_finite() && *v >= 0.0) {
-            return Err(bad("q", "every weight must be finite and >= 0"));
-        }
-        if !self.r.iter().all(|v| v.is_finite() && *v > 0.0) {
-            return Err(bad(
-                "r",
-                "every weight must be finite and > 0 (R positive definite)",
-            ));
-        }
+        validate_lq(&self.q, &self.r, self.dt)?;
         if !(self.vz_max.is_finite() && self.vz_max > 0.0) {
             return Err(bad("vz_max", "must be finite and > 0"));
         }

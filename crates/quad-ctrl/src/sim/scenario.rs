@@ -10,6 +10,7 @@
 //! | wind | `F_x = 5 sin(2 pi t / 50)` N (report eq. 5.15) |
 //! | seed | 0 (sensor noise, random wind, force noise) |
 //! | sensor noise sigma | position 0.02 m, velocity 0.05 m/s, angles 0.005 rad, Euler rates 0.02 rad/s |
+//! | vertical-speed requirement | `|vz| <= 1.5` m/s (report eq. 4.27): the MPC's bound by default, and what the metrics judge |
 //! | actuator limits | rotor speed 0.25x..1.75x hover (thrust 0.0625x..3.0625x hover), report eq. 4.29 |
 //! | parameters | report Table 3.1 |
 //!
@@ -17,6 +18,7 @@
 //! measurements ([`crate::Observation`]).
 
 use crate::error::CtrlError;
+use crate::estimation::SensorNoise;
 use nalgebra::Vector3;
 use quad_dyn::{
     AnyReference, BandLimited, Disturbance, Figure8, Params, RotorLimits, State, WindProfile,
@@ -92,66 +94,6 @@ impl WindSpec {
     }
 }
 
-/// Standard deviations of the sensor noise, per state block.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SensorNoise {
-    /// Position (m). Default 0.02.
-    pub position: f64,
-    /// Velocity (m/s). Default 0.05.
-    pub velocity: f64,
-    /// Euler angles (rad). Default 0.005.
-    pub angle: f64,
-    /// Euler rates (rad/s). Default 0.02.
-    pub rate: f64,
-}
-
-impl Default for SensorNoise {
-    fn default() -> Self {
-        Self {
-            position: 0.02,
-            velocity: 0.05,
-            angle: 0.005,
-            rate: 0.02,
-        }
-    }
-}
-
-impl SensorNoise {
-    /// No noise at all.
-    pub fn zero() -> Self {
-        Self {
-            position: 0.0,
-            velocity: 0.0,
-            angle: 0.0,
-            rate: 0.0,
-        }
-    }
-
-    /// Sigma of each of the 12 state components.
-    pub fn sigmas(&self) -> State {
-        let mut s = State::zeros();
-        for i in 0..3 {
-            s[i] = self.position;
-            s[3 + i] = self.velocity;
-            s[6 + i] = self.angle;
-            s[9 + i] = self.rate;
-        }
-        s
-    }
-
-    /// Check every sigma finite and >= 0.
-    pub fn validate(&self) -> Result<(), CtrlError> {
-        if self.sigmas().iter().all(|v| v.is_finite() && *v >= 0.0) {
-            Ok(())
-        } else {
-            Err(CtrlError::InvalidSetting {
-                name: "sensor_noise",
-                reason: "every sigma must be finite and >= 0",
-            })
-        }
-    }
-}
-
 /// A closed-loop run: plant, reference, disturbance, sensors and timing.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Scenario {
@@ -175,6 +117,10 @@ pub struct Scenario {
     pub control_rate: f64,
     /// Seed of every random source. Default 0.
     pub seed: u64,
+    /// Vertical-speed requirement `|vz| <= vz_limit` (m/s, report eq. 4.27). Default 1.5.
+    /// The MPC built for this scenario bounds vz by it ([`crate::factory`]), and
+    /// [`super::Metrics::vz_violation`] is measured against it.
+    pub vz_limit: f64,
 }
 
 impl Default for Scenario {
@@ -197,6 +143,7 @@ impl Scenario {
             plant_dt: DEFAULT_PLANT_DT,
             control_rate: 50.0,
             seed: 0,
+            vz_limit: 1.5,
         }
     }
 
@@ -241,6 +188,7 @@ impl Scenario {
         pos("duration", self.duration)?;
         pos("plant_dt", self.plant_dt)?;
         pos("control_rate", self.control_rate)?;
+        pos("vz_limit", self.vz_limit)?;
         if !self.x0.iter().all(|v| v.is_finite()) {
             return Err(CtrlError::InvalidSetting {
                 name: "x0",

@@ -19,7 +19,8 @@ pub struct Observation {
 }
 
 impl Observation {
-    /// An observation with a perfect measurement of `state` and hover-free zero input.
+    /// An observation whose measurement is `state` itself (a perfect sensor), with
+    /// `last_input` the thrusts applied over the last control period (N).
     pub fn perfect(state: State, last_input: Input) -> Self {
         Self {
             state,
@@ -29,7 +30,8 @@ impl Observation {
     }
 }
 
-/// A feedback controller stepped at a fixed control period fixed at construction.
+/// A feedback controller, stepped once per control period (the period is one of its
+/// settings, chosen at construction).
 ///
 /// Contract:
 /// * `step` returns finite rotor thrusts (N) within the controller's own actuator

@@ -1,7 +1,7 @@
 //! The MPC's certified fast path: cached Riccati solve, active-set prediction and a KKT
-//! certificate, ahead of the interior-point solver (issue "MPC warm start").
+//! certificate, ahead of the interior-point solver (Clarabel).
 //!
-//! # The problem (the same QP as [`crate::mpc`])
+//! # The problem (the same QP as [`super::Mpc`]'s)
 //! In deviation inputs `du = u - u_hover` and the hover model `(A, B)` at the control period:
 //! ```text
 //! min  sum_{k=0}^{N-1} 1/2 du_k' R du_k + sum_{k=1}^{N-1} 1/2 |x_k - r_k|^2_Q
@@ -39,10 +39,54 @@
 
 mod admm;
 
+pub use super::settings::VzBound;
+use crate::control::lqr::LqrDesign;
 use crate::error::CtrlError;
 use admm::Admm;
 use nalgebra::SMatrix;
 use quad_dyn::{Input, MatA, MatB, State, NU, NX};
+
+/// Which side of a two-sided bound `|v| <= b` a row is at, if any: a relaxed soft bound
+/// (its penalty active), a vz bound found dependent on active rotor bounds, or the
+/// ADMM predictor's classification of a row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Side {
+    /// Neither (inside the bound, not relaxed, not dependent).
+    #[default]
+    None,
+    /// At or beyond the upper bound `+b`.
+    Upper,
+    /// At or beyond the lower bound `-b`.
+    Lower,
+}
+
+impl Side {
+    /// `Upper` for `true`, `Lower` for `false`.
+    #[inline]
+    pub fn of(upper: bool) -> Self {
+        if upper {
+            Self::Upper
+        } else {
+            Self::Lower
+        }
+    }
+
+    /// `+1`, `-1`, or `0` for `None`: the sign of the bound.
+    #[inline]
+    pub fn sign(self) -> f64 {
+        match self {
+            Self::None => 0.0,
+            Self::Upper => 1.0,
+            Self::Lower => -1.0,
+        }
+    }
+
+    /// Whether a side is set.
+    #[inline]
+    pub fn is_some(self) -> bool {
+        self != Self::None
+    }
+}
 
 /// Index of `vz` in the state.
 const VZ: usize = 5;
@@ -50,10 +94,11 @@ const VZ: usize = 5;
 /// Active-set corrections allowed from an ADMM guess before ADMM resumes.
 const ADMM_CORRECTIONS: usize = 2;
 
-/// Largest horizon for which the Schur-complement table is precomputed at setup
+/// Largest horizon for which the Schur-complement table ([`FastMpc`]'s `schur_table`,
+/// `C H^-1 C'` over every pair of constraint rows) is precomputed at setup
 /// (`(5 N)^2` entries: 8 MB at N = 200, 20 MB at the limit). Longer horizons compute
 /// the needed entries on every constrained step instead.
-pub const GREEN_MAX_HORIZON: usize = 320;
+pub const SCHUR_TABLE_MAX_HORIZON: usize = 320;
 
 /// One inequality of the QP held as an equality in the active set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -73,25 +118,6 @@ pub enum Constraint {
         k: usize,
         /// Upper (`true`) or lower bound.
         upper: bool,
-    },
-}
-
-/// The vertical-speed constraint of the QP.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum VzBound {
-    /// No state constraint (the report's Table 4.1 configuration).
-    None,
-    /// `|vz_k| <= vz_max`, hard.
-    Hard {
-        /// Bound (m/s).
-        vz_max: f64,
-    },
-    /// `|vz_k| <= vz_max + sigma_k`, exact penalty `rho sigma_k`.
-    Soft {
-        /// Bound (m/s).
-        vz_max: f64,
-        /// Penalty per m/s of violation, per step (cost units).
-        rho: f64,
     },
 }
 
@@ -200,7 +226,7 @@ pub struct FastMpc {
     us: Vec<Input>,     // du_0..du_{N-1}
     sens_x: Vec<State>, // sensitivity pass states
     sens_u: Vec<Input>, // sensitivity pass inputs
-    relaxed: Vec<i8>,   // per predicted step k (index k), +1 upper relaxed, -1 lower, 0 none
+    relaxed: Vec<Side>, // per predicted step k (index k): which soft vz bound is relaxed
     active: Vec<Constraint>,
     next_active: Vec<Constraint>,
     lambda: Vec<f64>,
@@ -209,10 +235,12 @@ pub struct FastMpc {
     keep: Vec<bool>,
     rhs: Vec<f64>,
     overflow: bool,
-    dependent: Vec<i8>,
+    /// Per predicted step `k`: a vz bound dropped as dependent on active rotor bounds.
+    dependent: Vec<Side>,
     relaxed_in_scan: bool,
-    /// `C H^-1 C'` over all base rows (`(5N)^2`), empty above [`GREEN_MAX_HORIZON`].
-    green: Vec<f64>,
+    /// The Schur/sensitivity table `C H^-1 C'` over every pair of base constraint rows
+    /// (`(5N)^2` entries), computed at setup; empty above [`SCHUR_TABLE_MAX_HORIZON`].
+    schur_table: Vec<f64>,
     /// Cold-start active-set predictor (`None` when `admm_max_iter == 0`).
     admm: Option<Admm>,
     // last result
@@ -220,16 +248,15 @@ pub struct FastMpc {
 }
 
 impl FastMpc {
-    /// Build the fast path for the QP above. `q_diag`, `r_diag`: diagonal weights;
-    /// `p_term`: the DARE solution for `(A, B, Q, R)` (its gain is recomputed here);
-    /// `du_lo < 0 < du_hi`: rotor bounds relative to hover (N).
+    /// Build the fast path for the QP above on the LQ `design` (prediction model
+    /// `(Ad, Bd)`, terminal weight `P` = its DARE solution, gain `K`). `q_diag`, `r_diag`:
+    /// the design's diagonal weights; `du_lo < 0 < du_hi`: rotor bounds relative to
+    /// hover (N).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
-        a: &MatA,
-        b: &MatB,
+        design: &LqrDesign,
         q_diag: &State,
         r_diag: &Input,
-        p_term: &MatA,
         horizon: usize,
         du_lo: f64,
         du_hi: f64,
@@ -254,13 +281,13 @@ impl FastMpc {
                 reason: "must be in 1..=4096",
             });
         }
+        let (a, b, p_term, k) = (&design.ad, &design.bd, &design.p, design.k);
         let g = SMatrix::<f64, NU, NU>::from_diagonal(r_diag) + b.transpose() * p_term * b;
         let gchol = g.cholesky().ok_or(CtrlError::Numerical {
             what: "fast path",
             reason: "R + B' P B is not positive definite",
         })?;
         let ginv = gchol.inverse();
-        let k = ginv * b.transpose() * p_term * a;
         let n = horizon;
         if !(settings.admm_sigma.is_finite() && settings.admm_sigma > 0.0) {
             return Err(CtrlError::InvalidSetting {
@@ -319,7 +346,7 @@ impl FastMpc {
             us: vec![Input::zeros(); n],
             sens_x: vec![State::zeros(); n + 1],
             sens_u: vec![Input::zeros(); n],
-            relaxed: vec![0; n + 1],
+            relaxed: vec![Side::None; n + 1],
             active: Vec::with_capacity(m),
             next_active: Vec::with_capacity(m),
             lambda: vec![0.0; m],
@@ -328,14 +355,14 @@ impl FastMpc {
             keep: vec![true; m],
             rhs: vec![0.0; m],
             overflow: false,
-            dependent: vec![0; n + 1],
+            dependent: vec![Side::None; n + 1],
             relaxed_in_scan: false,
-            green: Vec::new(),
+            schur_table: Vec::new(),
             admm,
             last_lambda_min: 0.0,
         };
-        if n <= GREEN_MAX_HORIZON {
-            fp.build_green();
+        if n <= SCHUR_TABLE_MAX_HORIZON {
+            fp.build_schur_table();
         }
         Ok(fp)
     }
@@ -356,7 +383,7 @@ impl FastMpc {
     }
 
     /// Set the constant drift `c` of the prediction model, `x_{k+1} = A x_k + B du_k + c`,
-    /// for the following solves (zero: the model of the MPC issue). Non-finite entries
+    /// for the following solves (zero: no disturbance model, as in the report). Non-finite entries
     /// make [`FastMpc::solve`] decline.
     pub fn set_drift(&mut self, c: &State) {
         self.drift = *c;
@@ -387,8 +414,8 @@ impl FastMpc {
         &self.lambda[..self.active.len()]
     }
 
-    /// Relaxed soft bounds per predicted step (`+1` above, `-1` below, `0` not relaxed).
-    pub fn relaxed(&self) -> &[i8] {
+    /// Relaxed soft bounds per predicted step (index `k`).
+    pub fn relaxed(&self) -> &[Side] {
         &self.relaxed
     }
 
@@ -411,10 +438,10 @@ impl FastMpc {
                 self.active.push(c);
             }
         }
-        self.relaxed.iter_mut().for_each(|r| *r = 0);
+        self.relaxed.iter_mut().for_each(|r| *r = Side::None);
         for (k, upper) in relaxed_steps {
             if (1..=self.horizon).contains(&k) {
-                self.relaxed[k] = if upper { 1 } else { -1 };
+                self.relaxed[k] = Side::of(upper);
             }
         }
     }
@@ -447,8 +474,8 @@ impl FastMpc {
         for k in 1..self.horizon {
             self.relaxed[k] = self.relaxed[k + 1];
         }
-        self.relaxed[self.horizon] = 0;
-        self.relaxed[0] = 0;
+        self.relaxed[self.horizon] = Side::None;
+        self.relaxed[0] = Side::None;
     }
 
     /// Affine Riccati pass with the linear terms in `q_lin`, `s_lin` from `x0` into
@@ -504,11 +531,7 @@ impl FastMpc {
     }
 
     fn vz_params(&self) -> Option<(f64, Option<f64>)> {
-        match self.vz {
-            VzBound::None => None,
-            VzBound::Hard { vz_max } => Some((vz_max, None)),
-            VzBound::Soft { vz_max, rho } => Some((vz_max, Some(rho))),
-        }
+        self.vz.params()
     }
 
     /// `q_lin = q_base + relaxed penalties`, `s_lin = 0`.
@@ -519,8 +542,8 @@ impl FastMpc {
         };
         for k in 0..=self.horizon {
             self.q_lin[k] = self.q_base[k];
-            if self.relaxed[k] != 0 {
-                self.q_lin[k][VZ] += rho * f64::from(self.relaxed[k]);
+            if self.relaxed[k].is_some() {
+                self.q_lin[k][VZ] += rho * self.relaxed[k].sign();
             }
         }
         self.s_lin.iter_mut().for_each(|s| *s = Input::zeros());
@@ -602,10 +625,10 @@ impl FastMpc {
     /// the DARE solution, the horizon-N problem equals the infinite-horizon one, and these
     /// entries depend on neither the state, the references nor the time: one table serves
     /// every step. Cost at setup: `5 N` sensitivity passes.
-    fn build_green(&mut self) {
+    fn build_schur_table(&mut self) {
         let n = self.horizon;
         let nb = self.n_base();
-        self.green = vec![0.0; nb * nb];
+        self.schur_table = vec![0.0; nb * nb];
         for bj in 0..nb {
             let cj = if bj < NU * n {
                 Constraint::Rotor {
@@ -622,19 +645,19 @@ impl FastMpc {
             self.sensitivity(&cj);
             for k in 0..n {
                 for i in 0..NU {
-                    self.green[(NU * k + i) * nb + bj] = -self.sens_u[k][i];
+                    self.schur_table[(NU * k + i) * nb + bj] = -self.sens_u[k][i];
                 }
             }
             for k in 1..=n {
-                self.green[(NU * n + k - 1) * nb + bj] = -self.sens_x[k][VZ];
+                self.schur_table[(NU * n + k - 1) * nb + bj] = -self.sens_x[k][VZ];
             }
         }
         // exact symmetry (the passes agree to rounding)
         for i in 0..nb {
             for j in 0..i {
-                let v = 0.5 * (self.green[i * nb + j] + self.green[j * nb + i]);
-                self.green[i * nb + j] = v;
-                self.green[j * nb + i] = v;
+                let v = 0.5 * (self.schur_table[i * nb + j] + self.schur_table[j * nb + i]);
+                self.schur_table[i * nb + j] = v;
+                self.schur_table[j * nb + i] = v;
             }
         }
     }
@@ -663,7 +686,7 @@ impl FastMpc {
             let (v, d) = self.row_value(&self.active[j], false);
             self.rhs[j] = v - d;
         }
-        if self.green.is_empty() {
+        if self.schur_table.is_empty() {
             for j in 0..m {
                 // sensitivity of a unit linear term on row j, from x0 = 0, no references
                 let cj = self.active[j];
@@ -675,13 +698,13 @@ impl FastMpc {
                 }
             }
         } else {
-            // entries from the table computed at setup (see `build_green`)
+            // entries from the table computed at setup (see `build_schur_table`)
             let nb = self.n_base();
             for j in 0..m {
                 let (bj, sj) = self.base_row(&self.active[j]);
                 for i in 0..m {
                     let (bi, si) = self.base_row(&self.active[i]);
-                    self.schur[i * m + j] = si * sj * self.green[bi * nb + bj];
+                    self.schur[i * m + j] = si * sj * self.schur_table[bi * nb + bj];
                 }
             }
         }
@@ -717,7 +740,7 @@ impl FastMpc {
                 self.lambda[w] = self.lambda[j];
                 w += 1;
             } else if let Constraint::Vz { k, upper } = self.active[j] {
-                self.dependent[k] = if upper { 1 } else { -1 };
+                self.dependent[k] = Side::of(upper);
             }
         }
         self.active.truncate(w);
@@ -773,24 +796,24 @@ impl FastMpc {
                 let vz = self.xs[k][VZ];
                 let up = Constraint::Vz { k, upper: true };
                 let lo = Constraint::Vz { k, upper: false };
-                if self.relaxed[k] == 0 {
-                    let (violated, c, sign) = if vz > vz_max + tol && !self.active.contains(&up) {
-                        (vz - vz_max, up, 1)
+                if !self.relaxed[k].is_some() {
+                    let (violated, c, side) = if vz > vz_max + tol && !self.active.contains(&up) {
+                        (vz - vz_max, up, Side::Upper)
                     } else if vz < -vz_max - tol && !self.active.contains(&lo) {
-                        (-vz_max - vz, lo, -1)
+                        (-vz_max - vz, lo, Side::Lower)
                     } else {
-                        (0.0, up, 0)
+                        (0.0, up, Side::None)
                     };
-                    if sign != 0 {
+                    if side.is_some() {
                         worst = worst.max(violated);
-                        if self.dependent[k] == sign {
+                        if self.dependent[k] == side {
                             // vz_k is fixed by active rotor bounds and violates its bound. If
                             // rotors of the last stage before it push the same way, they are
                             // the wrong guess: free them and make the vz bound active.
                             // Otherwise no input can meet the bound: with the soft bound its
                             // penalty is active (relax it); a hard bound stays violated and
                             // the path declines.
-                            let pushes = sign > 0;
+                            let pushes = side == Side::Upper;
                             let before = self.active.len();
                             self.active.retain(|a| {
                                 !matches!(*a, Constraint::Rotor { k: ka, upper, .. }
@@ -798,10 +821,10 @@ impl FastMpc {
                             });
                             if self.active.len() < before {
                                 self.relaxed_in_scan = true;
-                                self.dependent[k] = 0;
+                                self.dependent[k] = Side::None;
                                 self.push_candidate(c);
                             } else if matches!(self.vz, VzBound::Soft { .. }) {
-                                self.relaxed[k] = sign;
+                                self.relaxed[k] = side;
                                 self.relaxed_in_scan = true;
                             } else {
                                 self.push_candidate(c);
@@ -834,12 +857,12 @@ impl FastMpc {
         self.pass(x0, false, self.horizon);
         if self.max_violation() <= self.settings.tol_primal {
             self.active.clear();
-            self.relaxed.iter_mut().for_each(|r| *r = 0);
+            self.relaxed.iter_mut().for_each(|r| *r = Side::None);
             self.last_lambda_min = 0.0;
             return FastOutcome::Unconstrained;
         }
         // 2. first guess: the shifted previous set, else the violated constraints
-        let cold = self.active.is_empty() && self.relaxed.iter().all(|r| *r == 0);
+        let cold = self.active.is_empty() && self.relaxed.iter().all(|r| !r.is_some());
         if cold {
             let _ = self.collect_violations();
             // A small cold guess is worth a few corrections; a large one (or one that
@@ -901,7 +924,7 @@ impl FastMpc {
     /// guess in `active` / `relaxed`: every correction updates the whole set at once, then
     /// the KKT check is repeated.
     fn pdas(&mut self, x0: &State, admm_iterations: usize, max_corrections: usize) -> FastOutcome {
-        self.dependent.iter_mut().for_each(|d| *d = 0);
+        self.dependent.iter_mut().for_each(|d| *d = Side::None);
         let rho = match self.vz {
             VzBound::Soft { rho, .. } => Some(rho),
             _ => None,
@@ -928,7 +951,7 @@ impl FastMpc {
                     changed = true;
                 } else if over_rho {
                     if let Constraint::Vz { k, upper } = c {
-                        self.relaxed[k] = if upper { 1 } else { -1 };
+                        self.relaxed[k] = Side::of(upper);
                     }
                     changed = true;
                 } else {
@@ -946,9 +969,13 @@ impl FastMpc {
             if let Some((vz_max, _)) = self.vz_params() {
                 for k in 1..=self.horizon {
                     let r = self.relaxed[k];
-                    if r != 0 && self.xs[k][VZ] * f64::from(r) < vz_max - self.settings.tol_primal {
-                        self.relaxed[k] = 0;
-                        self.push_candidate(Constraint::Vz { k, upper: r > 0 });
+                    if r.is_some() && self.xs[k][VZ] * r.sign() < vz_max - self.settings.tol_primal
+                    {
+                        self.relaxed[k] = Side::None;
+                        self.push_candidate(Constraint::Vz {
+                            k,
+                            upper: r == Side::Upper,
+                        });
                         changed = true;
                     }
                 }
@@ -986,7 +1013,7 @@ impl FastMpc {
         }
         if let Some((vz_max, _)) = self.vz_params() {
             for k in 1..=self.horizon {
-                if self.relaxed[k] == 0 {
+                if !self.relaxed[k].is_some() {
                     worst = worst.max(self.xs[k][VZ].abs() - vz_max);
                 }
             }

@@ -1,16 +1,21 @@
-//! The NDI gain study of `docs/controllers.md`, reproducible (ignored by default, ~30 s):
+//! The NDI gain studies of `docs/controllers.md`, reproducible (about 30 s each):
 //!
-//! `cargo test -p quad-ctrl --test ndi_tuning -- --ignored --nocapture`
+//! ```text
+//! cargo run --release --example ndi_tuning -- grid          # S1 MSE over (w_i, w_o)
+//! cargo run --release --example ndi_tuning -- mismatch      # plant mass / inertia off
+//! cargo run --release --example ndi_tuning -- compensation  # ANDI with and without it
+//! ```
 //!
 //! Outer loop per axis: triple closed-loop pole at `-w_o` (`Kv = 3 w_o`,
 //! `Kp = 3 w_o^2`, `Ki = w_o^3`); inner loop: roll/pitch `att_kp = w_i^2`,
 //! `att_kd = 2 w_i`, yaw at `w_i / 2`. Prints S1 MSE of NDI (true state) and of
 //! ANDI with the same gains.
 
-use quad_ctrl::andi::{Andi, AndiSettings};
-use quad_ctrl::ndi::{Ndi, NdiSettings};
-use quad_ctrl::scenario::Scenario;
-use quad_ctrl::sim::simulate;
+#![allow(clippy::print_stdout)]
+
+use quad_ctrl::control::andi::{Andi, AndiSettings};
+use quad_ctrl::control::ndi::{Ndi, NdiSettings};
+use quad_ctrl::sim::{simulate, Scenario};
 use quad_dyn::prelude::*;
 
 fn gains(wi: f64, wo: f64) -> NdiSettings {
@@ -24,8 +29,6 @@ fn gains(wi: f64, wo: f64) -> NdiSettings {
     }
 }
 
-#[test]
-#[ignore]
 fn s1_gain_grid() {
     let sc = Scenario::s1();
     let model = Quadrotor::new(sc.params).unwrap();
@@ -65,8 +68,6 @@ fn s1_gain_grid() {
 
 /// Plant mass and inertias off by (+10 %, +30 %) and (-10 %, -30 %), controller on the
 /// nominal model, true state.
-#[test]
-#[ignore]
 fn s1_model_mismatch() {
     let model = Quadrotor::new(Scenario::s1().params).unwrap();
     println!("| plant | w_i | w_o | NDI x | NDI y | NDI z |");
@@ -92,8 +93,6 @@ fn s1_model_mismatch() {
 }
 
 /// ANDI at the default gains with and without the wind compensation.
-#[test]
-#[ignore]
 fn s1_andi_compensation() {
     let sc = Scenario::s1();
     let model = Quadrotor::new(sc.params).unwrap();
@@ -112,4 +111,17 @@ fn s1_andi_compensation() {
             m.wind_est_rms.unwrap()
         );
     }
+}
+
+fn main() -> std::process::ExitCode {
+    match std::env::args().nth(1).as_deref() {
+        Some("grid") => s1_gain_grid(),
+        Some("mismatch") => s1_model_mismatch(),
+        Some("compensation") => s1_andi_compensation(),
+        _ => {
+            eprintln!("usage: ndi_tuning grid | mismatch | compensation");
+            return std::process::ExitCode::FAILURE;
+        }
+    }
+    std::process::ExitCode::SUCCESS
 }

@@ -1,7 +1,7 @@
 //! Summary metrics of a closed-loop run (the report's tables and more).
 
-use crate::scenario::Scenario;
-use crate::sim::SimLog;
+use super::log::SimLog;
+use super::scenario::Scenario;
 use nalgebra::Vector3;
 use quad_dyn::Params;
 
@@ -19,7 +19,8 @@ pub struct Metrics {
     pub max_error: Vector3<f64>,
     /// Time with at least one rotor clamped by the limits (s).
     pub saturation_time: f64,
-    /// Largest excess of `|vz|` over 1.5 m/s (m/s), 0 if never exceeded (report eq. 4.27).
+    /// Largest excess of `|vz|` over the scenario's [`Scenario::vz_limit`] (m/s), 0 if
+    /// never exceeded (report eq. 4.27).
     pub vz_violation: f64,
     /// Largest `|vz|` seen (m/s).
     pub max_abs_vz: f64,
@@ -29,14 +30,11 @@ pub struct Metrics {
     pub rpm_range: (f64, f64),
     /// RMS norm of the wind-estimate error after [`WIND_EST_SETTLE`] (N), if estimated.
     pub wind_est_rms: Option<f64>,
-    /// Median and maximum controller compute time per step (s).
+    /// Median controller compute time per step (s).
     pub compute_median: f64,
     /// Maximum controller compute time per step (s).
     pub compute_max: f64,
 }
-
-/// Vertical speed bound of the report's state constraint (m/s), eq. 4.27.
-pub const VZ_LIMIT: f64 = 1.5;
 
 impl Metrics {
     /// Compute the summary of a log.
@@ -84,7 +82,7 @@ impl Metrics {
             rms: mse.map(f64::sqrt),
             max_error,
             saturation_time: log.saturated.iter().filter(|s| **s).count() as f64 * dt,
-            vz_violation: (max_abs_vz - VZ_LIMIT).max(0.0),
+            vz_violation: (max_abs_vz - scenario.vz_limit).max(0.0),
             max_abs_vz,
             control_effort: effort,
             rpm_range: (if rpm_lo.is_finite() { rpm_lo } else { 0.0 }, rpm_hi),

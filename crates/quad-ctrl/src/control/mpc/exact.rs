@@ -53,7 +53,7 @@ pub fn solve_on_active_set(qp: &QpData<'_>, active: &[usize]) -> Result<ExactSol
         for i in 0..NU {
             free.push(l.u(k) + i);
         }
-        if l.soft {
+        if l.soft() {
             free.push(l.sigma(k + 1));
         }
     }

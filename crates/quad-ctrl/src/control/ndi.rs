@@ -63,7 +63,7 @@
 //!
 //! Gains and how they were chosen: see `docs/controllers.md`.
 
-use crate::controller::{Controller, Observation};
+use super::controller::{Controller, Observation};
 use crate::error::{check_obs, CtrlError};
 use nalgebra::{Matrix4, Vector3, Vector4};
 use quad_dyn::{AnyReference, Input, Params, Quadrotor, Reference, RotorLimits, State, StateExt};

@@ -1,5 +1,5 @@
 //! The quadrotor wind estimator: a 15-state UKF on the augmented model of the
-//! report's eq. 6.17, and an observability check of its measurement sets.
+//! report's eq. 6.17 (observability of its measurement sets: [`super::observability`]).
 //!
 //! # Augmented model
 //! `z = [x (12); F (3)]`: the 12 states of [`quad_dyn::State`] and the external
@@ -16,7 +16,7 @@
 //! # Which measurement set, and an erratum to the report
 //! The report uses `y = [vx vy vz phidot thetadot psidot]` (eq. 6.16,
 //! [`MeasurementSet::Report`]). With it the augmented system is **not observable**
-//! ([`observability_rank`] = 9 of 15 at hover): nothing measures position (3
+//! ([`super::observability_rank`] = 9 of 15 at hover): nothing measures position (3
 //! directions) or yaw (1), and a constant tilt cannot be told from a constant
 //! horizontal wind, since both only produce the same horizontal acceleration:
 //! `(d theta, d F_x) = (1, -m g)` and `(d phi, d F_y) = (1, m g)` (at yaw 0) leave every
@@ -50,11 +50,11 @@
 //! assert!(ukf.wind().norm() < 1e-2);
 //! ```
 
+use super::measurement::{MeasurementSet, SensorNoise, FULL_IDX, REPORT_IDX};
+use super::ukf::{map_set, Covariance, MeasurementModel, ProcessModel, SigmaPoints, SigmaSet, Ukf};
 use crate::error::CtrlError;
-use crate::scenario::SensorNoise;
-use crate::ukf::{map_set, Covariance, MeasurementModel, ProcessModel, SigmaPoints, SigmaSet, Ukf};
-use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, Vector3};
-use quad_dyn::{linearize_hover, Input, Quadrotor, State, NX};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use quad_dyn::{Input, Quadrotor, State, NX};
 
 /// Size of the augmented state `z = [x; F]`.
 pub const NZ: usize = NX + 3;
@@ -70,59 +70,6 @@ const IDX_EUL: usize = 6;
 /// velocity, wind, so that the last 9 columns of the factor leave the attitude
 /// untouched (see [`AugmentedModel`]'s `propagate_set`).
 pub const FACTOR_ORDER: [usize; NZ] = [6, 7, 8, 9, 10, 11, 0, 1, 2, 3, 4, 5, 12, 13, 14];
-
-/// Which state components the estimator measures.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum MeasurementSet {
-    /// The report's eq. 6.16: velocity and Euler rates (6). Leaves position, yaw and
-    /// the tilt/wind split unobservable (see the module documentation).
-    Report,
-    /// Position, velocity, Euler angles and Euler rates (12). Fully observable with
-    /// the wind; the default.
-    #[default]
-    Full,
-}
-
-const REPORT_IDX: [usize; 6] = [3, 4, 5, 9, 10, 11];
-const FULL_IDX: [usize; 12] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11];
-
-impl MeasurementSet {
-    /// Every set, for iteration.
-    pub const ALL: [Self; 2] = [Self::Report, Self::Full];
-
-    /// Indices into [`State`] of the measured components, in measurement order.
-    pub fn indices(&self) -> &'static [usize] {
-        match self {
-            Self::Report => &REPORT_IDX,
-            Self::Full => &FULL_IDX,
-        }
-    }
-
-    /// Number of measured components.
-    pub fn dim(&self) -> usize {
-        self.indices().len()
-    }
-
-    /// Name (`"report"`, `"full"`).
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::Report => "report",
-            Self::Full => "full",
-        }
-    }
-
-    /// Parse `"report" | "full"`.
-    pub fn from_name(name: &str) -> Result<Self, CtrlError> {
-        match name {
-            "report" => Ok(Self::Report),
-            "full" => Ok(Self::Full),
-            _ => Err(CtrlError::InvalidSetting {
-                name: "measurement",
-                reason: "must be one of report, full",
-            }),
-        }
-    }
-}
 
 /// Standard deviations per block of the augmented state.
 ///
@@ -512,94 +459,4 @@ fn augment(x0: &State) -> Result<AugState, CtrlError> {
     let mut z = AugState::zeros();
     z.fixed_rows_mut::<NX>(0).copy_from(x0);
     Ok(z)
-}
-
-/// Relative tolerance of the observability rank: singular values at most
-/// `OBSERVABILITY_RTOL * sigma_max` of the (block-row normalized) observability
-/// matrix count as zero. At hover the nonzero singular values are above 2e-2 of the
-/// largest and the zero ones below 1e-16 of it (both sets, Table 3.1 parameters),
-/// so the decision is not sensitive to the tolerance.
-pub const OBSERVABILITY_RTOL: f64 = 1e-9;
-
-/// Continuous-time Jacobian of the augmented model at hover (yaw 0): the 12-state
-/// `A` of [`linearize_hover`], `d v'/d F = I/m`, and `F' = 0`.
-pub fn augmented_hover_jacobian(model: &Quadrotor) -> AugCov {
-    let (a, _) = linearize_hover(model, 0.0);
-    let mut az = AugCov::zeros();
-    az.fixed_view_mut::<NX, NX>(0, 0).copy_from(&a);
-    let m = model.params().mass;
-    for i in 0..3 {
-        az[(3 + i, IDX_WIND + i)] = 1.0 / m;
-    }
-    az
-}
-
-/// Output matrix `C` (dim x 15) of a measurement set.
-pub fn output_matrix(set: MeasurementSet) -> DMatrix<f64> {
-    let idx = set.indices();
-    let mut c = DMatrix::zeros(idx.len(), NZ);
-    for (row, &i) in idx.iter().enumerate() {
-        c[(row, i)] = 1.0;
-    }
-    c
-}
-
-/// Observability matrix `[C; C A; ...; C A^14]` of the augmented system linearized at
-/// hover, each block row `C A^k` scaled to unit Frobenius norm (a rank-preserving
-/// balancing: the powers of `A` span many orders of magnitude). Setup/analysis code.
-pub fn observability_matrix(model: &Quadrotor, set: MeasurementSet) -> DMatrix<f64> {
-    let a = DMatrix::from_column_slice(NZ, NZ, augmented_hover_jacobian(model).as_slice());
-    let c = output_matrix(set);
-    let m = c.nrows();
-    let mut o = DMatrix::zeros(m * NZ, NZ);
-    let mut block = c;
-    for k in 0..NZ {
-        let n = block.norm();
-        let scaled = if n > 0.0 { &block / n } else { block.clone() };
-        o.view_mut((k * m, 0), (m, NZ)).copy_from(&scaled);
-        block = &block * &a;
-    }
-    o
-}
-
-/// Singular values of [`observability_matrix`], largest first.
-pub fn observability_singular_values(model: &Quadrotor, set: MeasurementSet) -> Vec<f64> {
-    let mut s: Vec<f64> = observability_matrix(model, set)
-        .singular_values()
-        .iter()
-        .copied()
-        .collect();
-    s.sort_by(|a, b| b.total_cmp(a));
-    s
-}
-
-/// Rank of the observability matrix of the augmented system at hover (SVD, relative
-/// tolerance [`OBSERVABILITY_RTOL`]). 15 means the state and the wind are observable.
-pub fn observability_rank(model: &Quadrotor, set: MeasurementSet) -> usize {
-    let s = observability_singular_values(model, set);
-    let tol = OBSERVABILITY_RTOL * s.first().copied().unwrap_or(0.0);
-    s.iter().filter(|&&v| v > tol).count()
-}
-
-/// Orthonormal basis (15 x k, one direction per column) of the unobservable subspace
-/// at hover: the right singular vectors of the observability matrix whose singular
-/// values are below the tolerance. Empty (15 x 0) when fully observable.
-pub fn unobservable_directions(model: &Quadrotor, set: MeasurementSet) -> DMatrix<f64> {
-    let o = observability_matrix(model, set);
-    // O^T O is 15 x 15: its eigenvectors are the right singular vectors of O.
-    let svd = o.svd(false, true);
-    let vt = svd.v_t.unwrap_or_else(|| DMatrix::zeros(0, NZ));
-    let smax = svd.singular_values.max();
-    let tol = OBSERVABILITY_RTOL * smax;
-    let cols: Vec<_> = (0..svd.singular_values.len())
-        .filter(|&i| svd.singular_values[i] <= tol)
-        .map(|i| vt.row(i).transpose())
-        .collect();
-    // Directions with no singular value at all (more columns than rows) cannot happen
-    // here: O has 15 * dim >= 15 rows.
-    if cols.is_empty() {
-        DMatrix::zeros(NZ, 0)
-    } else {
-        DMatrix::from_columns(&cols)
-    }
 }

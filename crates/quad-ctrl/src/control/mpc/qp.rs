@@ -24,19 +24,17 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use quad_dyn::{MatA, MatB, NU, NX};
 
-use super::settings::MpcSettings;
+use super::settings::{MpcSettings, VzBound};
 
 /// Where each variable block sits in the QP vector, and the row blocks of `A`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QpLayout {
     /// Horizon `N`.
     pub horizon: usize,
     /// Variables per stage: 16, or 17 with the soft vz slack.
     pub stage: usize,
-    /// Whether there is a vz bound at all.
-    pub state_constraints: bool,
-    /// Whether the vz bound is soft (one slack per predicted step).
-    pub soft: bool,
+    /// The vertical-speed bound (none, hard, or soft with one slack per predicted step).
+    pub vz: VzBound,
     /// Number of variables.
     pub n: usize,
     /// Number of equality (dynamics) rows, `12 N`; they come first in `A`.
@@ -53,14 +51,12 @@ impl QpLayout {
     /// Layout for the given settings.
     pub fn new(s: &MpcSettings) -> Self {
         let n_steps = s.horizon;
-        let soft = s.state_constraints && s.vz_soft;
-        let stage = NU + NX + usize::from(soft);
-        let vz_rows = if !s.state_constraints {
-            0
-        } else if soft {
-            3
-        } else {
-            2
+        let vz = s.vz_bound();
+        let stage = NU + NX + usize::from(vz.is_soft());
+        let vz_rows = match vz {
+            VzBound::None => 0,
+            VzBound::Hard { .. } => 2,
+            VzBound::Soft { .. } => 3,
         };
         let n_eq = NX * n_steps;
         let rotor_row = n_eq;
@@ -68,8 +64,7 @@ impl QpLayout {
         Self {
             horizon: n_steps,
             stage,
-            state_constraints: s.state_constraints,
-            soft,
+            vz,
             n: stage * n_steps,
             n_eq,
             rotor_row,
@@ -94,6 +89,18 @@ impl QpLayout {
     #[inline]
     pub fn sigma(&self, k: usize) -> usize {
         (k - 1) * self.stage + NU + NX
+    }
+
+    /// Whether there is a vz bound at all.
+    #[inline]
+    pub fn has_vz(&self) -> bool {
+        self.vz.is_some()
+    }
+
+    /// Whether the vz bound is soft (one slack per predicted step).
+    #[inline]
+    pub fn soft(&self) -> bool {
+        self.vz.is_soft()
     }
 }
 
@@ -197,9 +204,9 @@ impl ClarabelQp {
                 push(&mut at, r + 1, l.u(k) + i, -1.0);
                 b[r + 1] = -du_lo;
             }
-            if l.state_constraints {
+            if l.has_vz() {
                 let vz = l.x(k + 1) + 5;
-                if l.soft {
+                if l.soft() {
                     let r = l.vz_row + 3 * k;
                     let sg = l.sigma(k + 1);
                     let c = 1.0 / s.soft_penalty;
@@ -222,7 +229,7 @@ impl ClarabelQp {
         }
         let a = CscMatrix::new_from_triplets(l.m, l.n, at.0, at.1, at.2);
         let mut q = vec![0.0; l.n];
-        if l.soft {
+        if l.soft() {
             for k in 1..=n_steps {
                 q[l.sigma(k)] = 1.0;
             }

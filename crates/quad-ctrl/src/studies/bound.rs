@@ -20,12 +20,11 @@
 //! `sigma^2`. For controllers with internal state (NDI integrators, ANDI's filter) the static
 //! gain ignores that state, so their prediction is approximate.
 
-use crate::controller::{Controller, Observation};
+use crate::control::{Controller, Observation};
 use crate::error::CtrlError;
-use crate::factory::{build, Options};
+use crate::factory::{build, FactoryError, Options, Setup};
 use crate::linalg::lyapunov_discrete;
-use crate::scenario::{Scenario, WindSpec};
-use crate::sim::simulate;
+use crate::sim::{simulate_with, Cancel, Scenario, WindSpec};
 use nalgebra::{SMatrix, Vector3};
 use quad_dyn::{discretize, linearize_hover, AnyReference, Hover, MatA, Quadrotor, State, NU, NX};
 
@@ -40,7 +39,8 @@ pub struct BoundSettings {
     pub settle: f64,
     /// Seed. Default 0.
     pub seed: u64,
-    /// Controller options (rate from the scenario).
+    /// Controller options by name ([`crate::factory`]); the control period, limits and
+    /// reference come from the hover scenario.
     pub options: Options,
 }
 
@@ -102,18 +102,30 @@ pub fn ultimate_bound(
     name: &str,
     sigmas: &[f64],
     settings: &BoundSettings,
-) -> Result<BoundResult, CtrlError> {
+) -> Result<BoundResult, FactoryError> {
+    ultimate_bound_with(name, sigmas, settings, &Cancel::never())
+}
+
+/// [`ultimate_bound`], stopping with [`CtrlError::Interrupted`] when `cancel` is raised.
+pub fn ultimate_bound_with(
+    name: &str,
+    sigmas: &[f64],
+    settings: &BoundSettings,
+    cancel: &Cancel,
+) -> Result<BoundResult, FactoryError> {
     if sigmas.is_empty() {
         return Err(CtrlError::InvalidSetting {
             name: "sigmas",
             reason: "must not be empty",
-        });
+        }
+        .into());
     }
     if !sigmas.iter().all(|s| s.is_finite() && *s >= 0.0) {
         return Err(CtrlError::InvalidSetting {
             name: "sigmas",
             reason: "every sigma must be finite and >= 0",
-        });
+        }
+        .into());
     }
     if !(settings.settle.is_finite()
         && settings.settle >= 0.0
@@ -122,14 +134,15 @@ pub fn ultimate_bound(
         return Err(CtrlError::InvalidSetting {
             name: "settle",
             reason: "must be finite, >= 0 and shorter than the duration",
-        });
+        }
+        .into());
     }
     let hover = AnyReference::Hover(Hover::new(settings.hover, 0.0)?);
     let mut base = Scenario::s1();
     base.reference = hover;
     base.duration = settings.duration;
     base.seed = settings.seed;
-    base.x0 = crate::sim::reference_state(&quad_dyn::Reference::sample(&hover, 0.0));
+    base.x0 = quad_dyn::Reference::sample(&hover, 0.0).state();
     base.validate()?;
     let model = Quadrotor::new(base.params)?;
     let u_hover = model.hover_input();
@@ -138,7 +151,7 @@ pub fn ultimate_bound(
     let n_sub = base.substeps()?;
 
     // closed-loop linearization
-    let mut probe = build(name, model, &base, &settings.options)?;
+    let mut probe = build(name, &Setup::from_scenario(&base), settings.options.clone())?;
     let k = controller_gain(probe.as_mut(), &base.x0, &u_hover)?;
     let (a, b) = linearize_hover(&model, 0.0);
     let (ad, bd) = discretize(&a, &b, tc)?;
@@ -156,7 +169,7 @@ pub fn ultimate_bound(
     let p =
         lyapunov_discrete(&a_cl, &SMatrix::<f64, NX, NX>::identity()).map_err(|_| NOT_STABLE)?;
     if p.cholesky().is_none() {
-        return Err(NOT_STABLE);
+        return Err(NOT_STABLE.into());
     }
     // force input matrix G = dx'/dF = [0; I/m; 0; 0]
     let mut g = SMatrix::<f64, NX, 3>::zeros();
@@ -186,13 +199,14 @@ pub fn ultimate_bound(
     for &sigma in sigmas {
         let mut sc = base;
         sc.wind = WindSpec::Noise { sigma };
-        let mut ctrl = build(name, model, &sc, &settings.options)?;
-        let res = simulate(ctrl.as_mut(), &sc)?;
+        let mut ctrl = build(name, &Setup::from_scenario(&sc), settings.options.clone())?;
+        let res = simulate_with(ctrl.as_mut(), &sc, cancel)?;
         if res.diverged {
             return Err(CtrlError::Numerical {
                 what: "ultimate bound",
                 reason: "closed loop diverged under noise",
-            });
+            }
+            .into());
         }
         let mut sup: f64 = 0.0;
         let mut sum = 0.0;

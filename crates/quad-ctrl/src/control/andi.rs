@@ -13,24 +13,23 @@
 //!    reference (6.19-6.20) through the direction of `F` and the thrust (6.18) through
 //!    the `vz` row of the inversion, whose drift `f(x_hat)` holds `F_hat / m`.
 //!    The report's forms are the `psi* = 0`, `phi* = 0` special cases of this (see
-//!    [`crate::ndi`]).
+//!    [`super::ndi`]).
 //!
-//! # Defined behaviour on bad data (counted in [`Controller::fallback_count`])
-//! * Measurement update fails (non-finite measurement, numerical failure): the
-//!   update is skipped, the step runs on the prediction alone.
-//! * `last_input` non-finite: the prediction uses ANDI's own previous command
-//!   instead (it is within the rotor limits, so the plant applied it unchanged).
-//! * Time update fails numerically: the previous estimate is held for this step.
-//! * The estimate itself non-finite (never seen; the UKF repairs its covariance):
-//!   the filter is restarted at the measurement if that is finite, otherwise the step
-//!   returns [`CtrlError::NonFiniteObservation`].
+//! # Defined behaviour on bad data
+//! The filter is driven by [`WindEstimator`] (the same priming and fallbacks as the
+//! offset-free MPC): it starts at the first measurement, predicts with the applied
+//! thrusts (its own last command when those are non-finite), skips a failed update,
+//! and restarts at the measurement if its estimate ever becomes non-finite; each of
+//! these is counted in [`Controller::fallback_count`]. Only when the estimate and the
+//! measurement are both non-finite does the step return
+//! [`CtrlError::NonFiniteObservation`].
 //!
 //! A command is never non-finite.
 
-use crate::controller::{Controller, Observation};
+use super::controller::{Controller, Observation};
+use super::ndi::{Ndi, NdiInternals, NdiSettings};
 use crate::error::CtrlError;
-use crate::estimation::{WindUkf, WindUkfSettings};
-use crate::ndi::{Ndi, NdiInternals, NdiSettings};
+use crate::estimation::{WindEstimator, WindUkf, WindUkfSettings};
 use nalgebra::Vector3;
 use quad_dyn::{AnyReference, Input, Quadrotor, State};
 
@@ -40,9 +39,12 @@ pub struct AndiSettings {
     /// NDI gains and limits. Default: [`NdiSettings::default`] (the same gains as NDI).
     pub ndi: NdiSettings,
     /// Filter settings. Default: [`WindUkfSettings::default`] (full measurement set).
-    /// `ukf.dt` must equal `ndi.dt`.
+    /// `ukf.dt` must equal `ndi.dt`. The filter starts at the first measurement
+    /// ([`WindEstimator`]).
     pub ukf: WindUkfSettings,
-    /// Initial state estimate. Default: at rest at the origin (S1's start).
+    /// Initial estimate of the state components the measurement set does not measure
+    /// (with the report's set: position, angles); the measured ones start at the first
+    /// measurement. Default: at rest at the origin (S1's start).
     pub x0: State,
     /// Compensate the estimated wind (eq. 6.18-6.20). Default true; false runs NDI on
     /// the estimates alone (to isolate what the compensation buys).
@@ -85,12 +87,9 @@ impl AndiSettings {
 #[derive(Debug, Clone)]
 pub struct Andi {
     ndi: Ndi,
-    ukf: WindUkf,
+    wind: WindEstimator,
     settings: AndiSettings,
-    primed: bool,
     last_cmd: Input,
-    fallbacks: u64,
-    skipped_updates: u64,
 }
 
 impl Andi {
@@ -103,12 +102,9 @@ impl Andi {
         settings.validate()?;
         Ok(Self {
             ndi: Ndi::new(model, reference, settings.ndi)?,
-            ukf: WindUkf::new(model, settings.ukf, settings.x0)?,
+            wind: WindEstimator::new(WindUkf::new(model, settings.ukf, settings.x0)?),
             settings,
-            primed: false,
             last_cmd: model.hover_input(),
-            fallbacks: 0,
-            skipped_updates: 0,
         })
     }
 
@@ -119,7 +115,7 @@ impl Andi {
 
     /// The filter.
     pub fn filter(&self) -> &WindUkf {
-        &self.ukf
+        self.wind.filter()
     }
 
     /// What the NDI law computed at the last step.
@@ -129,7 +125,7 @@ impl Andi {
 
     /// Steps whose measurement update was skipped (a subset of the fallbacks).
     pub fn skipped_updates(&self) -> u64 {
-        self.skipped_updates
+        self.wind.skipped_updates()
     }
 }
 
@@ -141,64 +137,34 @@ impl Controller for Andi {
     /// Filter `obs.measurement` with `obs.last_input`, then NDI on the estimate with
     /// the wind compensated. Does not read `obs.state`.
     fn step(&mut self, t: f64, obs: &Observation) -> Result<Input, CtrlError> {
-        if self.primed {
-            let u_prev = if obs.last_input.iter().all(|v| v.is_finite()) {
-                obs.last_input
-            } else {
-                self.fallbacks += 1;
-                self.last_cmd
-            };
-            if self.ukf.predict(&u_prev).is_err() {
-                // numerical failure in the time update: hold the last estimate
-                self.fallbacks += 1;
-            }
-        }
-        self.primed = true;
-        if self.ukf.update(&obs.measurement).is_err() {
-            self.fallbacks += 1;
-            self.skipped_updates += 1;
-        }
+        self.wind
+            .observe(&obs.measurement, &obs.last_input, &self.last_cmd);
         let wind = if self.settings.wind_compensation {
-            self.ukf.wind()
+            self.wind.wind()
         } else {
             Vector3::zeros()
         };
-        let u = match self.ndi.command(t, &self.ukf.state(), &wind) {
-            Ok(u) => u,
-            Err(e) => {
-                // non-finite estimate: restart the filter at the measurement if possible
-                if !obs.measurement.iter().all(|v| v.is_finite()) {
-                    return Err(e);
-                }
-                self.fallbacks += 1;
-                self.ukf.reset(&obs.measurement)?;
-                self.ndi.command(t, &self.ukf.state(), &Vector3::zeros())?
-            }
-        };
+        let u = self.ndi.command(t, &self.wind.state(), &wind)?;
         self.last_cmd = u;
         Ok(u)
     }
 
-    /// Integrators cleared, filter restarted at `settings.x0`, counters cleared.
+    /// Integrators cleared, filter back to its first-measurement start, counters cleared.
     fn reset(&mut self) {
         self.ndi.reset_state();
-        // x0 was validated at construction, so the restart cannot fail.
-        let _ = self.ukf.reset(&self.settings.x0);
-        self.primed = false;
+        self.wind.reset();
         self.last_cmd = self.ndi.model().hover_input();
-        self.fallbacks = 0;
-        self.skipped_updates = 0;
     }
 
     fn wind_estimate(&self) -> Option<Vector3<f64>> {
-        Some(self.ukf.wind())
+        Some(self.wind.wind())
     }
 
     fn state_estimate(&self) -> Option<State> {
-        Some(self.ukf.state())
+        Some(self.wind.state())
     }
 
     fn fallback_count(&self) -> u64 {
-        self.fallbacks + self.ndi.fallback_count()
+        self.wind.fallbacks() + self.ndi.fallback_count()
     }
 }

@@ -13,7 +13,7 @@
 //!   relative to the current reference position. Each step writes `q` and the first
 //!   12 entries of `b` in place and calls Clarabel's `update_q` / `update_b` and `solve`.
 //! * Fast path (default, [`MpcSettings::fast_path`]): the cached Riccati solve of
-//!   [`crate::fastpath`] answers first; its plan is returned only with a KKT certificate
+//!   [`fast`] answers first; its plan is returned only with a KKT certificate
 //!   (unconstrained plan feasible, or an active set whose multipliers and primal
 //!   feasibility check out). Otherwise Clarabel solves, and its active set warms the fast
 //!   path for the next step. [`Mpc::path_counts`] tells which path answered how often.
@@ -27,25 +27,25 @@
 //! constant number of allocations per solve (tested in `tests/mpc_alloc.rs`).
 
 pub mod exact;
+pub mod fast;
 mod qp;
 mod settings;
 
 pub use qp::QpLayout;
-pub use settings::{MpcSettings, MAX_HORIZON, REPORT_Q, REPORT_R};
+pub use settings::{MpcSettings, VzBound, MAX_HORIZON, REPORT_Q, REPORT_R};
 
-use crate::controller::{Controller, Observation};
+use super::controller::{Controller, Observation};
+use super::lqr::{Lqr, LqrDesign};
 use crate::error::{check_obs, CtrlError};
-use crate::estimation::{WindUkf, WindUkfSettings};
-use crate::fastpath::{Constraint, FastMpc, FastOutcome, VzBound};
-use crate::linalg::dare;
-use crate::sim::reference_state;
+use crate::estimation::{WindEstimator, WindUkf, WindUkfSettings};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::SolverStatus;
+use fast::{Constraint, FastMpc, FastOutcome};
 use nalgebra::{SMatrix, Vector3};
 use qp::ClarabelQp;
 use quad_dyn::{
-    discrete_hover_model, discretize, linearize_hover, AnyReference, Input, MatA, MatB, Quadrotor,
-    Reference, State, NU, NX,
+    discretize, linearize_hover, AnyReference, Input, MatA, MatB, Quadrotor, Reference, State, NU,
+    NX,
 };
 use std::time::Instant;
 
@@ -101,7 +101,7 @@ impl SolvePath {
     }
 }
 
-/// How many steps each path answered (issue 5's per-run report).
+/// How many steps each solver path answered.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct PathCounts {
     /// Steps answered by the unconstrained Riccati plan.
@@ -200,12 +200,9 @@ pub struct QpSolution<'a> {
 pub struct Mpc {
     settings: MpcSettings,
     model: Quadrotor,
-    reference: AnyReference,
-    ad: MatA,
-    bd: MatB,
-    p_term: MatA,
-    k_lqr: SMatrix<f64, NU, NX>,
-    u_hover: Input,
+    /// The LQ design (prediction model, terminal weight, gain) and the saturated LQR
+    /// controller of the last fallback.
+    lqr: Lqr,
     u_lo: f64,
     u_hi: f64,
     qp: ClarabelQp,
@@ -220,7 +217,7 @@ pub struct Mpc {
     last_solver_status: SolverStatus,
     last_solve_time: f64,
     counts: StatusCounts,
-    /// The certified fast path (issue 5), ahead of Clarabel.
+    /// The certified fast path, ahead of Clarabel.
     fast: FastMpc,
     paths: PathCounts,
     last_path: SolvePath,
@@ -229,11 +226,10 @@ pub struct Mpc {
     ed: SMatrix<f64, NX, 3>,
     /// External force held over the horizon (N), zero unless offset-free or set.
     disturbance: Vector3<f64>,
-    /// The offset-free MPC's wind UKF, and whether it has seen a measurement.
-    ukf: Option<WindUkf>,
-    primed: bool,
-    /// Steps whose UKF predict or update failed (the last estimate was held).
-    estimator_failures: u64,
+    /// The offset-free MPC's wind filter.
+    wind: Option<WindEstimator>,
+    /// The last command returned (N), hover before the first step.
+    last_cmd: Input,
 }
 
 impl std::fmt::Debug for Mpc {
@@ -259,7 +255,7 @@ impl Mpc {
         settings.validate()?;
         let r0 = reference.sample(0.0);
         check_obs("reference", r0.pos.as_slice())?;
-        let (ad, bd) = discrete_hover_model(&model, r0.yaw, settings.dt)?;
+        let design = LqrDesign::new(&model, r0.yaw, &settings.q, &settings.r, settings.dt)?;
         // force input G = dx'/dF = [0; I/m; 0; 0], ZOH over dt on the same hover model
         let (a_c, _) = linearize_hover(&model, r0.yaw);
         let mut g = SMatrix::<f64, NX, 3>::zeros();
@@ -267,58 +263,46 @@ impl Mpc {
             g[(3 + i, i)] = 1.0 / model.params().mass;
         }
         let (_, ed) = discretize(&a_c, &g, settings.dt)?;
-        let ukf = if settings.offset_free {
+        let wind = if settings.offset_free {
             let ukf_settings = WindUkfSettings {
                 dt: settings.dt,
                 ..WindUkfSettings::default()
             };
-            Some(WindUkf::new(model, ukf_settings, State::zeros())?)
+            Some(WindEstimator::new(WindUkf::new(
+                model,
+                ukf_settings,
+                State::zeros(),
+            )?))
         } else {
             None
         };
-        let q = SMatrix::<f64, NX, NX>::from_diagonal(&State::from_column_slice(&settings.q));
-        let r = SMatrix::<f64, NU, NU>::from_diagonal(&Input::from_column_slice(&settings.r));
-        let sol = dare(&ad, &bd, &q, &r)?;
         let p = model.params();
-        let u_hover = model.hover_input();
         let u_lo = settings.limits.thrust_min(p);
         let u_hi = settings.limits.thrust_max(p);
         let h = p.hover_thrust();
-        let qp = ClarabelQp::new(&settings, &ad, &bd, &sol.p, u_lo - h, u_hi - h)?;
+        let qp = ClarabelQp::new(
+            &settings,
+            &design.ad,
+            &design.bd,
+            &design.p,
+            u_lo - h,
+            u_hi - h,
+        )?;
         let plan = vec![0.0; qp.layout.n];
-        let vz = if !settings.state_constraints {
-            VzBound::None
-        } else if settings.vz_soft {
-            VzBound::Soft {
-                vz_max: settings.vz_max,
-                rho: settings.soft_penalty,
-            }
-        } else {
-            VzBound::Hard {
-                vz_max: settings.vz_max,
-            }
-        };
         let fast = FastMpc::new(
-            &ad,
-            &bd,
+            &design,
             &State::from_column_slice(&settings.q),
             &Input::from_column_slice(&settings.r),
-            &sol.p,
             settings.horizon,
             u_lo - h,
             u_hi - h,
-            vz,
+            settings.vz_bound(),
             settings.fast,
         )?;
         Ok(Self {
             settings,
             model,
-            reference,
-            ad,
-            bd,
-            p_term: sol.p,
-            k_lqr: sol.k,
-            u_hover,
+            lqr: Lqr::from_design(&model, reference, design, settings.limits),
             u_lo,
             u_hi,
             qp,
@@ -336,15 +320,21 @@ impl Mpc {
             last_fast_outcome: None,
             ed,
             disturbance: Vector3::zeros(),
-            ukf,
-            primed: false,
-            estimator_failures: 0,
+            wind,
+            last_cmd: model.hover_input(),
         })
     }
 
     /// Compute the command for state `x` at time `t` (s). Same as [`Controller::step`]
     /// with `obs.state = x` (the MPC uses only the true state).
     pub fn control(&mut self, t: f64, x: &State) -> Result<Input, CtrlError> {
+        let u = self.solve_step(t, x)?;
+        self.last_cmd = u;
+        Ok(u)
+    }
+
+    /// One step of [`Mpc::control`] without the bookkeeping of the last command.
+    fn solve_step(&mut self, t: f64, x: &State) -> Result<Input, CtrlError> {
         check_obs("state", x.as_slice())?;
         check_obs("time", &[t])?;
         let start = Instant::now();
@@ -423,7 +413,7 @@ impl Mpc {
             self.plan[iu..iu + NU].copy_from_slice(us[k].as_slice());
             let ix = l.x(k + 1);
             self.plan[ix..ix + NX].copy_from_slice(xs[k + 1].as_slice());
-            if l.soft {
+            if l.soft() {
                 let excess = (xs[k + 1][5].abs() - self.settings.vz_max).max(0.0);
                 self.plan[l.sigma(k + 1)] = self.settings.soft_penalty * excess;
             }
@@ -449,9 +439,9 @@ impl Mpc {
         });
         let sigma_min = ACTIVE_SLACK * self.settings.soft_penalty;
         let vz_rows = (1..=l.horizon).flat_map(move |k| {
-            let (r, relaxed) = if !l.state_constraints {
+            let (r, relaxed) = if !l.has_vz() {
                 (usize::MAX, true)
-            } else if l.soft {
+            } else if l.soft() {
                 (l.vz_row + 3 * (k - 1), xv[l.sigma(k)] > sigma_min)
             } else {
                 (l.vz_row + 2 * (k - 1), false)
@@ -461,7 +451,7 @@ impl Mpc {
             [up, lo].into_iter().flatten()
         });
         let relaxed = (1..=l.horizon)
-            .filter(move |&k| l.soft && xv[l.sigma(k)] > sigma_min)
+            .filter(move |&k| l.soft() && xv[l.sigma(k)] > sigma_min)
             .map(move |k| (k, xv[l.x(k) + 5] > 0.0));
         self.fast.set_active_set(rotors.chain(vz_rows), relaxed);
     }
@@ -480,10 +470,10 @@ impl Mpc {
         self.disturbance
     }
 
-    /// Steps on which the offset-free MPC's UKF failed to predict or update (the last
-    /// estimate was held).
+    /// Steps on which the offset-free MPC's wind filter applied a fallback
+    /// ([`WindEstimator`]).
     pub fn estimator_failures(&self) -> u64 {
-        self.estimator_failures
+        self.wind.as_ref().map_or(0, |w| w.fallbacks())
     }
 
     /// What the fast path answered at the last step (`None` before the first step or
@@ -518,8 +508,10 @@ impl Mpc {
     fn write_qp(&mut self, t: f64, x: &State) -> Vector3<f64> {
         let s = &self.settings;
         let l = self.qp.layout;
+        let design = *self.lqr.design();
+        let reference = *self.lqr.reference();
         let origin = if s.relative_to_reference {
-            self.reference.sample(t).pos
+            reference.sample(t).pos
         } else {
             Vector3::zeros()
         };
@@ -529,14 +521,14 @@ impl Mpc {
         }
         // dynamics rows: x_1 - Bd du_0 = Ad x0 + c, x_{k+1} - Ad x_k - Bd du_k = c
         let c = self.ed * self.disturbance;
-        let ax0 = self.ad * x0 + c;
+        let ax0 = design.ad * x0 + c;
         self.qp.b[..NX].copy_from_slice(ax0.as_slice());
         for k in 1..l.horizon {
             self.qp.b[NX * k..NX * (k + 1)].copy_from_slice(c.as_slice());
         }
         self.fast.set_drift(&c);
         for k in 1..=l.horizon {
-            let rk = self.reference.sample(t + k as f64 * s.dt);
+            let rk = reference.sample(t + k as f64 * s.dt);
             let mut target = State::zeros();
             for i in 0..3 {
                 target[i] = rk.pos[i] - origin[i];
@@ -550,7 +542,7 @@ impl Mpc {
                     self.qp.q[xi + i] = -s.q[i] * target[i];
                 }
             } else {
-                let w = self.p_term * target;
+                let w = design.p * target;
                 for i in 0..NX {
                     self.qp.q[xi + i] = -w[i];
                 }
@@ -564,7 +556,7 @@ impl Mpc {
     /// the command by at most that much).
     fn planned_move(&self, k: usize) -> Input {
         let i0 = self.qp.layout.u(k);
-        let mut u = self.u_hover;
+        let mut u = self.lqr.design().u_hover;
         for i in 0..NU {
             u[i] = (u[i] + self.plan[i0 + i]).clamp(self.u_lo, self.u_hi);
         }
@@ -585,20 +577,16 @@ impl Mpc {
         }
     }
 
-    /// The LQR move `u_hover - K (x - r(t))`, saturated to the rotor limits (N).
+    /// The LQR move `u_hover - K (x - r(t))`, saturated to the rotor limits (N): the
+    /// same law and gain as [`Lqr`] with this MPC's design. `x` is finite (checked by
+    /// [`Mpc::control`]), so the move is.
     pub fn lqr_move(&self, t: f64, x: &State) -> Input {
-        let r = reference_state(&self.reference.sample(t));
-        let u = self.u_hover - self.k_lqr * (x - r);
-        let mut out = u;
-        for v in out.iter_mut() {
-            // x and K are finite, so u is; the guard keeps the contract unconditional.
-            *v = if v.is_finite() {
-                v.clamp(self.u_lo, self.u_hi)
-            } else {
-                self.u_hover[0]
-            };
-        }
-        out
+        self.lqr.command(t, x).0
+    }
+
+    /// The last command returned (N); the hover thrusts before the first step.
+    pub fn last_command(&self) -> Input {
+        self.last_cmd
     }
 
     /// Wall-clock time of the last step's QP update and solve, fallback included (s).
@@ -633,17 +621,17 @@ impl Mpc {
 
     /// The reference.
     pub fn reference(&self) -> &AnyReference {
-        &self.reference
+        self.lqr.reference()
     }
 
     /// The prediction model `(Ad, Bd)` at `settings.dt`.
     pub fn prediction_model(&self) -> (&MatA, &MatB) {
-        (&self.ad, &self.bd)
+        (&self.lqr.design().ad, &self.lqr.design().bd)
     }
 
     /// Terminal weight `P` (DARE solution) and LQR gain `K` (`u = u_hover - K (x - r)`).
     pub fn terminal_weight_and_gain(&self) -> (&MatA, &SMatrix<f64, NU, NX>) {
-        (&self.p_term, &self.k_lqr)
+        (&self.lqr.design().p, &self.lqr.design().k)
     }
 
     /// Rotor thrust bounds `(min, max)` per rotor (N).
@@ -695,7 +683,7 @@ impl Mpc {
             return None;
         }
         let i0 = self.qp.layout.u(k);
-        Some(self.u_hover + Input::from_column_slice(&self.plan[i0..i0 + NU]))
+        Some(self.lqr.design().u_hover + Input::from_column_slice(&self.plan[i0..i0 + NU]))
     }
 }
 
@@ -708,33 +696,19 @@ impl Controller for Mpc {
     /// with `obs.last_input` and its force estimate becomes the prediction's disturbance;
     /// then [`Mpc::control`] on `obs.state`.
     fn step(&mut self, t: f64, obs: &Observation) -> Result<Input, CtrlError> {
-        if let Some(ukf) = self.ukf.as_mut() {
-            if !self.primed {
-                // start the filter at the first measurement, with zero wind
-                check_obs("measurement", obs.measurement.as_slice())?;
-                ukf.reset(&obs.measurement)?;
-                self.primed = true;
-            } else {
-                let ok_u = obs.last_input.iter().all(|v| v.is_finite());
-                if !ok_u || ukf.predict(&obs.last_input).is_err() {
-                    self.estimator_failures += 1;
-                }
-            }
-            if ukf.update(&obs.measurement).is_err() {
-                self.estimator_failures += 1;
-            }
-            let w = ukf.wind();
-            if w.iter().all(|v| v.is_finite()) {
-                self.disturbance = w;
-            } else {
-                self.estimator_failures += 1;
+        if let Some(wind) = self.wind.as_mut() {
+            wind.observe(&obs.measurement, &obs.last_input, &self.last_cmd);
+            // the estimator keeps its estimate finite whenever the measurement is
+            self.disturbance = wind.wind();
+            if !self.disturbance.iter().all(|v| v.is_finite()) {
+                self.disturbance = Vector3::zeros();
             }
         }
         self.control(t, &obs.state)
     }
 
     fn wind_estimate(&self) -> Option<Vector3<f64>> {
-        self.ukf.as_ref().map(|_| self.disturbance)
+        self.wind.as_ref().map(|_| self.disturbance)
     }
 
     /// Forget the plan, the last status and every counter.
@@ -749,8 +723,10 @@ impl Controller for Mpc {
         self.last_path = SolvePath::None;
         self.last_fast_outcome = None;
         self.disturbance = Vector3::zeros();
-        self.primed = false;
-        self.estimator_failures = 0;
+        if let Some(w) = self.wind.as_mut() {
+            w.reset();
+        }
+        self.last_cmd = self.lqr.design().u_hover;
         self.fast
             .set_active_set(core::iter::empty(), core::iter::empty());
     }

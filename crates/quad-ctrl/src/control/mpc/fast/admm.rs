@@ -26,12 +26,21 @@
 //! once at setup, so each iteration is one affine backward pass and one rollout,
 //! `O(N nx (nx + nu))`, without allocation.
 
-use super::{Constraint, VzBound, VZ};
+use super::{Constraint, Side, VzBound, VZ};
 use nalgebra::SMatrix;
 use quad_dyn::{Input, MatA, MatB, State, NU, NX};
 
-/// How a constraint row ends an ADMM iteration.
-const FREE: i8 = 0;
+/// How the ADMM iterate classifies a constraint row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+enum RowClass {
+    /// Inside its bounds.
+    #[default]
+    Free,
+    /// At a bound (active), upper or lower.
+    AtBound(Side),
+    /// A soft bound's penalty is active: beyond the bound, upper or lower.
+    Beyond(Side),
+}
 
 /// ADMM workspaces and the cached augmented Riccati gains.
 #[derive(Debug, Clone)]
@@ -65,7 +74,9 @@ pub(crate) struct Admm {
     us: Vec<Input>,
     /// Row classification, rotors `4 k + i` then vz `4 N + k - 1`: 0 free, +-1 at the
     /// upper/lower bound, +-2 beyond a soft bound (its penalty active).
-    pattern: Vec<i8>,
+    /// The classification of every row at the last check (rotor rows `NU k + i`, then
+    /// the vz rows `NU N + k - 1`).
+    pattern: Vec<RowClass>,
     /// Whether the classification changed since the last [`Admm::guess`].
     moved: bool,
 }
@@ -134,7 +145,7 @@ impl Admm {
             d: vec![Input::zeros(); n],
             xs: vec![State::zeros(); n + 1],
             us: vec![Input::zeros(); n],
-            pattern: vec![FREE; 5 * n],
+            pattern: vec![RowClass::Free; 5 * n],
             moved: false,
         })
     }
@@ -193,7 +204,7 @@ impl Admm {
             self.y_u.iter_mut().for_each(|y| *y = Input::zeros());
             self.w_v.iter_mut().for_each(|w| *w = 0.0);
             self.y_v.iter_mut().for_each(|y| *y = 0.0);
-            self.pattern.iter_mut().for_each(|p| *p = FREE);
+            self.pattern.iter_mut().for_each(|p| *p = RowClass::Free);
             self.moved = true;
         }
         let (alpha, su, sv) = (self.alpha, self.sig_u, self.sig_v);
@@ -207,11 +218,11 @@ impl Admm {
                     let c = alpha * self.us[k][i] + (1.0 - alpha) * self.w_u[k][i];
                     let v = c + self.y_u[k][i] / su;
                     let (w, cls) = if v > du_hi {
-                        (du_hi, 1)
+                        (du_hi, RowClass::AtBound(Side::Upper))
                     } else if v < du_lo {
-                        (du_lo, -1)
+                        (du_lo, RowClass::AtBound(Side::Lower))
                     } else {
-                        (v, FREE)
+                        (v, RowClass::Free)
                     };
                     self.w_u[k][i] = w;
                     self.y_u[k][i] += su * (c - w);
@@ -228,15 +239,15 @@ impl Admm {
                     let v = c + self.y_v[k] / sv;
                     let reach = rho / sv;
                     let (w, cls) = if v > vz_max + reach {
-                        (v - reach, 2)
+                        (v - reach, RowClass::Beyond(Side::Upper))
                     } else if v > vz_max {
-                        (vz_max, 1)
+                        (vz_max, RowClass::AtBound(Side::Upper))
                     } else if v < -vz_max - reach {
-                        (v + reach, -2)
+                        (v + reach, RowClass::Beyond(Side::Lower))
                     } else if v < -vz_max {
-                        (-vz_max, -1)
+                        (-vz_max, RowClass::AtBound(Side::Lower))
                     } else {
-                        (v, FREE)
+                        (v, RowClass::Free)
                     };
                     self.w_v[k] = w;
                     self.y_v[k] += sv * (c - w);
@@ -271,30 +282,33 @@ impl Admm {
 
     /// The predicted active set (into `active`, at most `cap` rows, rotor rows first) and
     /// the soft bounds predicted beyond their limit (into `relaxed`, index `k`).
-    pub(crate) fn guess(&mut self, active: &mut Vec<Constraint>, cap: usize, relaxed: &mut [i8]) {
+    pub(crate) fn guess(&mut self, active: &mut Vec<Constraint>, cap: usize, relaxed: &mut [Side]) {
         let n = self.n;
         self.moved = false;
         active.clear();
-        relaxed.iter_mut().for_each(|r| *r = 0);
+        relaxed.iter_mut().for_each(|r| *r = Side::None);
         for k in 0..n {
             for i in 0..NU {
-                let cls = self.pattern[NU * k + i];
-                if cls != FREE && active.len() < cap {
-                    active.push(Constraint::Rotor {
-                        k,
-                        i,
-                        upper: cls > 0,
-                    });
+                if let RowClass::AtBound(side) = self.pattern[NU * k + i] {
+                    if active.len() < cap {
+                        active.push(Constraint::Rotor {
+                            k,
+                            i,
+                            upper: side == Side::Upper,
+                        });
+                    }
                 }
             }
         }
         for (k, r) in relaxed.iter_mut().enumerate().take(n + 1).skip(1) {
             match self.pattern[NU * n + k - 1] {
-                cls @ (1 | -1) if active.len() < cap => {
-                    active.push(Constraint::Vz { k, upper: cls > 0 });
+                RowClass::AtBound(side) if active.len() < cap => {
+                    active.push(Constraint::Vz {
+                        k,
+                        upper: side == Side::Upper,
+                    });
                 }
-                2 => *r = 1,
-                -2 => *r = -1,
+                RowClass::Beyond(side) => *r = side,
                 _ => {}
             }
         }

@@ -1,0 +1,15 @@
+//! Floor 3, flying it: the scenario ([`scenario`], S1 and every default of a run), the
+//! simulated sensors ([`sensors`]), the closed-loop runner ([`runner`]: plant RK4 ->
+//! sensors -> controller -> actuator limits -> plant), the per-step log ([`log`]) and the
+//! summary metrics computed from it ([`metrics`]).
+
+pub mod log;
+pub mod metrics;
+pub mod runner;
+pub mod scenario;
+pub mod sensors;
+
+pub use log::{SimLog, SimResult};
+pub use metrics::Metrics;
+pub use runner::{simulate, simulate_with, Cancel};
+pub use scenario::{Scenario, WindSpec};

@@ -1,0 +1,85 @@
+//! Long calls that stay interruptible, and the last-line guard against panics.
+//!
+//! [`interruptible`] runs the work on a worker thread with the GIL released while the
+//! calling thread waits in slices of [`POLL`] and checks for signals in between. When a
+//! signal handler raises (Ctrl-C: `KeyboardInterrupt`), the run's [`Cancel`] flag is
+//! raised and the exception is returned at once; the worker stops at its next check
+//! (within one control step of a run) and its result is dropped. Every run, sweep and
+//! study goes through it.
+//!
+//! [`guarded`] is the last line: a Rust panic in the work becomes `quadrs.InternalError`
+//! instead of crossing into Python. No known path reaches it.
+
+use crate::errors::internal_error;
+use pyo3::prelude::*;
+use quad_ctrl::sim::Cancel;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::time::Duration;
+
+/// Interval between two signal checks of a waiting call.
+pub const POLL: Duration = Duration::from_millis(50);
+
+fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
+    let what = p
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into());
+    format!("internal error in quadrs (please report): {what}")
+}
+
+/// Run `work` with the GIL released, turning a panic into `InternalError`.
+pub fn guarded<T: Send>(py: Python<'_>, work: impl FnOnce() -> T + Send) -> PyResult<T> {
+    py.detach(|| catch_unwind(AssertUnwindSafe(work)))
+        .map_err(|p| internal_error(panic_message(p)))
+}
+
+/// Run `work(&cancel)` on a worker thread, checking for signals every [`POLL`] on the
+/// calling thread (module documentation). `work` gets a [`Cancel`] flag to pass to the
+/// runs it starts.
+pub fn interruptible<T: Send + 'static>(
+    py: Python<'_>,
+    work: impl FnOnce(&Cancel) -> T + Send + 'static,
+) -> PyResult<T> {
+    let cancel = Cancel::new();
+    let worker_cancel = cancel.clone();
+    let (tx, rx) = mpsc::channel();
+    std::thread::Builder::new()
+        .name("quadrs-run".into())
+        .spawn(move || {
+            let r = catch_unwind(AssertUnwindSafe(|| work(&worker_cancel)));
+            // The receiver is gone only when the call was interrupted: drop the result.
+            let _ = tx.send(r);
+        })
+        .map_err(|e| internal_error(format!("cannot start a worker thread: {e}")))?;
+    let mut rx = rx;
+    loop {
+        // The receiver is moved into the GIL-free wait and back (it is `Send`, not `Sync`).
+        let (got, back) = py.detach(move || (rx.recv_timeout(POLL), rx));
+        rx = back;
+        match got {
+            Ok(Ok(v)) => {
+                // A signal that arrived during the last slice is reported now, before
+                // any Python object is built from the result.
+                if let Err(e) = py.check_signals() {
+                    cancel.cancel();
+                    return Err(e);
+                }
+                return Ok(v);
+            }
+            Ok(Err(p)) => return Err(internal_error(panic_message(p))),
+            Err(RecvTimeoutError::Timeout) => {
+                if let Err(e) = py.check_signals() {
+                    cancel.cancel();
+                    return Err(e);
+                }
+            }
+            Err(RecvTimeoutError::Disconnected) => {
+                return Err(internal_error(
+                    "internal error in quadrs: the worker vanished",
+                ))
+            }
+        }
+    }
+}
