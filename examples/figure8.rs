@@ -74,6 +74,18 @@ struct Args {
     /// eq. 6.16 set (velocities and Euler rates; the wind is then not observable).
     #[arg(long, value_enum, default_value = "full")]
     measurement: Meas,
+    /// Start time (s): the reference and the gust start at t0.
+    #[arg(long, default_value_t = 0.0)]
+    t0: f64,
+    /// First-order rotor lag of the plant (s); 0 is the report's model.
+    #[arg(long, default_value_t = 0.0)]
+    motor_tau: f64,
+    /// Hover at this point (x,y,z in m) instead of flying the figure-8.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    hover: Option<Vec<f64>>,
+    /// Initial state, 12 comma-separated values (default: on the reference at t0).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    x0: Option<Vec<f64>>,
     /// Any controller option as key=value (repeatable), e.g. `--set max_tilt=0.9`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
@@ -174,6 +186,26 @@ fn main() -> ExitCode {
         Wind::Band => WindSpec::default_band(),
         Wind::Noise => WindSpec::default_noise(),
     };
+    sc.t0 = args.t0;
+    sc.motor_tau = args.motor_tau;
+    if args.hover.as_ref().is_some_and(|h| h.len() != 3)
+        || args.x0.as_ref().is_some_and(|x| x.len() != 12)
+    {
+        eprintln!("error: --hover takes 3 comma-separated values, --x0 takes 12");
+        return ExitCode::from(2);
+    }
+    if let Some(h) = &args.hover {
+        sc.reference = quad_dyn::AnyReference::Hover(quad_dyn::Hover {
+            pos: quad_dyn::prelude::Vector3::new(h[0], h[1], h[2]),
+            yaw: 0.0,
+        });
+    }
+    use quad_dyn::Reference;
+    sc.x0 = match &args.x0 {
+        Some(v) => quad_dyn::State::from_column_slice(v),
+        None if args.t0 > 0.0 || args.hover.is_some() => sc.reference.sample(sc.t0).state(),
+        None => sc.x0,
+    };
     if let Err(e) = sc.validate() {
         eprintln!("error: {e}");
         return ExitCode::from(2);
@@ -266,12 +298,22 @@ fn main() -> ExitCode {
         "controller errors     : {}, fallbacks: {}{}",
         res.controller_errors,
         res.fallbacks,
-        if res.diverged {
-            ", DIVERGED (run stopped early)"
-        } else {
-            ""
+        match res.lost {
+            Some(l) => format!(
+                ", LOST at t = {:.2} s ({}): the run stopped there",
+                l.t,
+                l.reason.as_str()
+            ),
+            None => String::new(),
         }
     );
+    let peak_tilt = res
+        .log
+        .x
+        .iter()
+        .map(quad_ctrl::control::envelope::tilt)
+        .fold(0.0, f64::max);
+    println!("peak tilt             : {peak_tilt:.3} rad");
     if let Some((paths, status, horizon)) = mpc_stats {
         println!(
             "MPC paths (N = {})    : unconstrained {}, active set {} ({} from the ADMM guess), Clarabel {} (fast share {:.1} %)",

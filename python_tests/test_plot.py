@@ -304,7 +304,8 @@ def test_ultimate_bound_takes_controller_options(quadrs_mod):
     m = quadrs_mod.ultimate_bound(
         "mpc", [0.02], horizon=10, state_constraints=False, fast_path=False, **kw
     )
-    np.testing.assert_allclose(m.p, d.p, rtol=1e-9)
+    # (entries that are numerically zero differ at 1e-10 of the largest)
+    np.testing.assert_allclose(m.p, d.p, rtol=1e-9, atol=1e-12 * np.abs(d.p).max())
     np.testing.assert_allclose(m.mean_v, d.mean_v, rtol=1e-3)
     np.testing.assert_allclose(m.mean_v, m.predicted, rtol=0.35)
     full = quadrs_mod.ultimate_bound("andi", [0.02], **kw)

@@ -16,7 +16,9 @@ ARRAYS = ["t", "x", "x_ref", "u", "rpm", "wind", "saturated", "compute_time", "m
 
 
 def test_shapes_and_types():
-    r = quadrs.simulate("open_loop", duration=10.0)
+    # the open loop drifts away in the gust: without the supervision the run is not
+    # ended when the vehicle is lost
+    r = quadrs.simulate("open_loop", duration=10.0, monitor=False)
     n = 500  # 50 Hz
     assert isinstance(r, quadrs.SimResult) and len(r) == n
     assert r.controller == "open_loop"
@@ -216,7 +218,7 @@ def test_gil_is_released_while_simulating():
     duration = 100.0
     while True:
         t0 = time.perf_counter()
-        quadrs.simulate("open_loop", duration=duration, wind="none")
+        quadrs.simulate("open_loop", duration=duration, wind="none", monitor=False)
         if time.perf_counter() - t0 > 0.3 or duration > 5000:
             break
         duration *= 2
@@ -232,7 +234,7 @@ def test_gil_is_released_while_simulating():
     th.start()
     time.sleep(0.02)
     t0 = time.perf_counter()
-    quadrs.simulate("open_loop", duration=duration, wind="none")
+    quadrs.simulate("open_loop", duration=duration, wind="none", monitor=False)
     t1 = time.perf_counter()
     stop.set()
     th.join()

@@ -9,6 +9,7 @@ use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 use quad_ctrl::control::lqr::{LqrDesign, REPORT_Q, REPORT_R};
 use quad_ctrl::control::mpc::fast::{FastMpc, FastOutcome, FastSettings, VzBound};
+use quad_ctrl::control::mpc::StateRows;
 use quad_dyn::{Figure8, Input, MatA, MatB, Params, Quadrotor, Reference, State};
 
 mod common;
@@ -258,7 +259,8 @@ fn fast(s: &Setup, n: usize, vz: VzBound) -> FastMpc {
 }
 
 fn fast_with(s: &Setup, n: usize, vz: VzBound, settings: FastSettings) -> FastMpc {
-    FastMpc::new(&s.design, &s.q, &s.r, n, s.du_lo, s.du_hi, vz, settings).unwrap()
+    let rows = StateRows::from_vz(vz);
+    FastMpc::new(&s.design, &s.q, &s.r, n, s.du_lo, s.du_hi, &rows, settings).unwrap()
 }
 
 fn figure8_refs(t: f64, n: usize) -> Vec<State> {

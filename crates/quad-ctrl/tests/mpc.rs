@@ -36,7 +36,11 @@ fn unconstrained_first_move_equals_lqr() {
     let m = model();
     let p = *m.params();
     let target = Vector3::new(1.0, -2.0, 3.0);
-    let s = MpcSettings::default();
+    // the QP itself, in inertial axes (the heading frame rotates the small yaw out)
+    let s = MpcSettings {
+        heading_frame: false,
+        ..MpcSettings::default()
+    };
     let (ad, bd) = discrete_hover_model(&m, 0.0, s.dt).unwrap();
     let q = SMatrix::<f64, NX, NX>::from_diagonal(&State::from_column_slice(&s.q));
     let r = SMatrix::<f64, NU, NU>::from_diagonal(&Input::from_column_slice(&s.r));
@@ -72,9 +76,9 @@ fn unconstrained_first_move_equals_lqr() {
                 if u_lqr.iter().any(|v| *v < lo + 0.05 || *v > hi - 0.05) {
                     continue;
                 }
-                let u = mpc.control(0.0, &x).unwrap();
+                mpc.control(0.0, &x).unwrap();
                 assert_eq!(mpc.last_status(), MpcStatus::Solved);
-                let du = u - m.hover_input();
+                let du = mpc.qp_move().unwrap() - m.hover_input();
                 let err = inf_norm(&(du - du_lqr)) / inf_norm(&du_lqr).max(1e-3 * p.hover_thrust());
                 assert!(
                     err < 1e-6,
@@ -392,7 +396,8 @@ fn first_move_matches_exact_active_set_solution() {
                 continue;
             }
             checked += 1;
-            let u = mpc.control(*t, x).unwrap();
+            mpc.control(*t, x).unwrap();
+            let u = mpc.qp_move().unwrap();
             let qp = mpc.qp_data();
             let act = active_set(&mpc.qp_solution(), qp.n_eq);
             let l = qp.layout;
@@ -500,4 +505,59 @@ fn offset_free_mpc_removes_the_wind_offset_on_s1() {
     assert!(of.wind_estimate().is_some() && plain.wind_estimate().is_none());
     of.reset();
     assert_eq!(of.disturbance(), Vector3::zeros());
+}
+
+/// The applied command realizes the QP's move at the real attitude: without the envelope
+/// corrections it is the QP's move exactly; with them (the default), at a tilted and
+/// rotating state, the forward model gives the Euler accelerations and the vertical
+/// acceleration that the QP's move gives in the hover model.
+#[test]
+fn applied_command_realizes_the_qp_move() {
+    let m = model();
+    let p = m.params();
+    // the largest of a few scalings of a tilted, rotating state whose command stays
+    // inside the rotor box (the checks are about the realization, not the clamping)
+    let mut checked = false;
+    for scale in [1.0, 0.5, 0.25, 0.1] {
+        let mut x = State::zeros();
+        x[2] = 10.0;
+        x[6] = 0.2 * scale;
+        x[7] = -0.15 * scale;
+        x[9] = 0.1 * scale;
+        x[10] = -0.1 * scale;
+        x[11] = 0.05 * scale;
+        let plain = MpcSettings {
+            exact_attitude: false,
+            tilt_compensation: false,
+            ..MpcSettings::default()
+        };
+        let mut mpc = Mpc::new(m, hover_ref(0.0, 0.0, 10.0), plain).unwrap();
+        let u = mpc.control(0.0, &x).unwrap();
+        assert_eq!(u, mpc.qp_move().unwrap());
+        let mut mpc = Mpc::new(m, hover_ref(0.0, 0.0, 10.0), MpcSettings::default()).unwrap();
+        let u = mpc.control(0.0, &x).unwrap();
+        let (lo, hi) = mpc.thrust_bounds();
+        if !u.iter().all(|f| *f > lo + 1e-6 && *f < hi - 1e-6) {
+            continue;
+        }
+        let q = mpc.qp_move().unwrap();
+        let wq = m.mixer().wrench(&q);
+        let want_etadd = nalgebra::Vector3::new(wq[1] / p.ix, wq[2] / p.iy, wq[3] / p.iz);
+        let zero = nalgebra::Vector3::zeros();
+        let dx = m.derivative(&x, &u, &zero);
+        assert!(
+            (dx.fixed_rows::<3>(9) - want_etadd).norm() < 1e-9 * want_etadd.norm().max(1.0),
+            "{} vs {want_etadd}",
+            dx.fixed_rows::<3>(9)
+        );
+        let want_az = wq[0] / p.mass - p.g;
+        assert!((dx[5] - want_az).abs() < 1e-9, "{} vs {want_az}", dx[5]);
+        // and the QP's move applied as it is would have missed them
+        let dq = m.derivative(&x, &q, &zero);
+        assert!((dq.fixed_rows::<3>(9) - want_etadd).norm() > 1e-6 * want_etadd.norm());
+        assert!((dq[5] - want_az).abs() > 1e-6);
+        checked = true;
+        break;
+    }
+    assert!(checked, "no scaling kept the command inside the box");
 }

@@ -54,11 +54,20 @@ fn compare(fast: &mut Mpc, exact_src: &mut Mpc, t: f64, x: &State) -> (SolvePath
         "bounds: {u:?}"
     );
     let path = fast.last_path();
-    let u_clarabel = exact_src.control(t, x).unwrap();
+    exact_src.control(t, x).unwrap();
     if path == SolvePath::Clarabel {
         return (path, false);
     }
-    let du = u - m.hover_input();
+    // the fast path answered, so the QP is feasible and Clarabel solved it
+    let u_clarabel = exact_src.qp_move().unwrap_or_else(|| {
+        panic!(
+            "t {t}: the Clarabel-only MPC failed: {:?} {:?}",
+            exact_src.last_status(),
+            exact_src.last_solver_status()
+        )
+    });
+    // the QP's move (the applied command realizes it at the real attitude)
+    let du = fast.qp_move().unwrap() - m.hover_input();
     let qp = exact_src.qp_data();
     let act = active_set(&exact_src.qp_solution(), qp.n_eq);
     let ex = solve_on_active_set(&qp, &act).unwrap();
@@ -249,9 +258,13 @@ fn admm_guided_cold_starts_match_exact_solution() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     let (mut cases, mut via_admm, mut tight) = (0, 0, 0);
     for soft in [true, false] {
+        // the vz and rotor rows only: the predictor predicts those (tilt and rate rows,
+        // when active, send the step to Clarabel)
         let settings = MpcSettings {
             horizon: 40,
             vz_soft: soft,
+            tilt_constraints: false,
+            rate_constraints: false,
             fast: FastSettings {
                 max_cold_active: 0,
                 ..FastSettings::default()

@@ -20,6 +20,7 @@
 //! assert!(x1.norm() < 1e-12);
 //! ```
 
+pub mod actuator;
 pub mod error;
 pub mod integrator;
 pub mod linearize;
@@ -30,6 +31,7 @@ pub mod reference;
 pub mod state;
 pub mod wind;
 
+pub use actuator::RotorLag;
 pub use error::DynError;
 pub use integrator::{rk4_generic, rk4_step, DEFAULT_PLANT_DT};
 pub use linearize::{discrete_hover_model, discretize, expm, jacobians_fd, linearize_hover};

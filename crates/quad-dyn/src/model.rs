@@ -276,6 +276,22 @@ impl Quadrotor {
         wi * b
     }
 
+    /// The body moment `M_B` (N m) that gives the Euler acceleration `etadd` (rad/s^2) at
+    /// the attitude `euler` and Euler rates `rates`: eq. 2.29 solved for the moment,
+    /// `M_B = W^{-T} (J etadd + J' eta' - dL/deta)`. At hover (`eta = eta' = 0`) this is
+    /// `I etadd`, the hover model's moment. Non-finite at the Euler singularity
+    /// (`cos theta = 0`).
+    pub fn moment_for_euler_accel(
+        &self,
+        euler: &Vector3<f64>,
+        rates: &Vector3<f64>,
+        etadd: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let rt = self.rotational_terms(euler, rates);
+        let rhs = rt.j * etadd + rt.jdot_etadot - rt.dl_deta;
+        Trig::new(euler).w_inv().transpose() * rhs
+    }
+
     /// Input matrix `g(x)` of eq. 2.31 (12 x 4), with the corrected moment map
     /// `J^{-1} W^T G_eta`.
     pub fn input_matrix(&self, x: &State) -> SMatrix<f64, NX, NU> {

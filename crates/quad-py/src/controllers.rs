@@ -433,6 +433,7 @@ impl PyMpc {
                         DeclineReason::NoCertificate => "no_certificate",
                         DeclineReason::Degenerate => "degenerate",
                         DeclineReason::NonFinite => "non_finite",
+                        DeclineReason::UnsupportedRow => "unsupported_row",
                     },
                 )?;
             }

@@ -166,6 +166,16 @@ fn params_arg(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Params> {
         .map_err(|_| value_error(format!("`{key}` must be a quadrs.Params")))
 }
 
+fn nonneg(key: &str, v: f64) -> PyResult<f64> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(value_error(format!(
+            "`{key}` must be finite and >= 0 (s), got {v}"
+        )))
+    }
+}
+
 fn float_arg(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
     v.extract::<f64>()
         .map_err(|_| value_error(format!("`{key}` must be a number")))
@@ -209,6 +219,13 @@ pub fn make_spec(
                 }
                 "x0" => s.x0 = vector::<NX>("x0", &v)?,
                 "plant_dt" => s.plant_dt = positive("plant_dt", float_arg("plant_dt", &v)?)?,
+                "t0" => s.t0 = nonneg("t0", float_arg("t0", &v)?)?,
+                "monitor" => {
+                    s.monitor.enabled = v
+                        .extract::<bool>()
+                        .map_err(|_| value_error("`monitor` must be a bool"))?
+                }
+                "motor_tau" => s.motor_tau = nonneg("motor_tau", float_arg("motor_tau", &v)?)?,
                 "sensor_noise" => s.sensor_noise = sensor_noise(&v)?,
                 "reference" => s.reference = reference_arg(&v)?,
                 "noise_sigma" => {
@@ -283,9 +300,13 @@ pub struct PySimResult {
     /// Reference state (n, 12): position, velocity, yaw; other entries 0.
     #[pyo3(get)]
     x_ref: Py<PyArray2<f64>>,
-    /// Applied rotor thrusts after the actuator limits (n, 4), N.
+    /// Rotor thrusts produced over each control period (n, 4), N: the commanded ones
+    /// (`u_cmd`) through the rotor lag (`motor_tau`; equal to `u_cmd` without lag).
     #[pyo3(get)]
     u: Py<PyArray2<f64>>,
+    /// Rotor thrusts commanded after the actuator limits (n, 4), N.
+    #[pyo3(get)]
+    u_cmd: Py<PyArray2<f64>>,
     /// Rotor speeds of `u` (n, 4), rpm.
     #[pyo3(get)]
     rpm: Py<PyArray2<f64>>,
@@ -317,6 +338,7 @@ impl PySimResult {
             x: rows_to_py(py, &log.x).unbind(),
             x_ref: rows_to_py(py, &log.x_ref).unbind(),
             u: rows_to_py(py, &log.u).unbind(),
+            u_cmd: rows_to_py(py, &log.u_cmd).unbind(),
             rpm: rows_to_py(py, &log.rpm).unbind(),
             wind: rows_to_py(py, &log.wind).unbind(),
             wind_est: log.wind_est.as_ref().map(|w| rows_to_py(py, w).unbind()),
@@ -333,6 +355,7 @@ impl PySimResult {
             ("x", Some(self.x.bind(py).clone().into_any())),
             ("x_ref", Some(self.x_ref.bind(py).clone().into_any())),
             ("u", Some(self.u.bind(py).clone().into_any())),
+            ("u_cmd", Some(self.u_cmd.bind(py).clone().into_any())),
             ("rpm", Some(self.rpm.bind(py).clone().into_any())),
             ("wind", Some(self.wind.bind(py).clone().into_any())),
             (
@@ -379,13 +402,22 @@ impl PySimResult {
         d.set_item("controller_errors", self.inner.controller_errors)?;
         d.set_item("fallbacks", self.inner.fallbacks)?;
         d.set_item("diverged", self.inner.diverged)?;
+        d.set_item("lost", self.lost())?;
         Ok(d)
     }
 
-    /// True if the run stopped early (non-finite state or 10 km away).
+    /// True if the run stopped early because the vehicle was lost (see `lost`).
     #[getter]
     fn diverged(&self) -> bool {
         self.inner.diverged
+    }
+
+    /// Why and when the supervision ended the run, or None: `(reason, t)` with reason
+    /// one of "non_finite", "singular", "tilt", "rate", "position_error", "diverging"
+    /// and `t` (s) the control instant of the detection.
+    #[getter]
+    fn lost(&self) -> Option<(&'static str, f64)> {
+        self.inner.lost.map(|l| (l.reason.as_str(), l.t))
     }
 
     /// Every array (same objects as the attributes) plus `controller` and `metrics`.
@@ -424,7 +456,7 @@ impl PySimResult {
     }
 
     /// Save the log as CSV, one row per control step: t, x0..x11, xref0..xref11,
-    /// u1..u4 (N), rpm1..rpm4, wind_x..wind_z (N), [west_x..west_z (N)], saturated,
+    /// u1..u4 (N, produced), ucmd1..ucmd4 (N, commanded), rpm1..rpm4, wind_x..wind_z (N), [west_x..west_z (N)], saturated,
     /// compute_time (s).
     fn save_csv(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         let text = py.detach(|| self.csv_text());
@@ -459,6 +491,7 @@ impl PySimResult {
         head.extend((0..NX).map(|i| format!("x{i}")));
         head.extend((0..NX).map(|i| format!("xref{i}")));
         head.extend((1..=4).map(|i| format!("u{i}")));
+        head.extend((1..=4).map(|i| format!("ucmd{i}")));
         head.extend((1..=4).map(|i| format!("rpm{i}")));
         head.extend(["wind_x", "wind_y", "wind_z"].map(String::from));
         if log.wind_est.is_some() {
@@ -477,6 +510,7 @@ impl PySimResult {
             push(log.x[k].as_slice());
             push(log.x_ref[k].as_slice());
             push(log.u[k].as_slice());
+            push(log.u_cmd[k].as_slice());
             push(log.rpm[k].as_slice());
             push(log.wind[k].as_slice());
             if let Some(w) = &log.wind_est {

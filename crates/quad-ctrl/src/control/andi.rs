@@ -167,4 +167,9 @@ impl Controller for Andi {
     fn fallback_count(&self) -> u64 {
         self.wind.fallbacks() + self.ndi.fallback_count()
     }
+
+    /// The envelope state of the estimate the NDI law ran on.
+    fn envelope(&self) -> crate::control::EnvelopeState {
+        self.ndi.envelope()
+    }
 }

@@ -1,5 +1,6 @@
 //! The one interface every controller implements.
 
+use super::envelope::EnvelopeState;
 use crate::error::CtrlError;
 use nalgebra::Vector3;
 use quad_dyn::{Input, State};
@@ -63,5 +64,12 @@ pub trait Controller: Send {
     /// Number of steps on which a fallback was applied (solver or filter failure).
     fn fallback_count(&self) -> u64 {
         0
+    }
+
+    /// Where the state of the last step was with respect to this controller's tilt and
+    /// rate limits ([`EnvelopeState`]); `NotRun` before the first step, and for
+    /// controllers without limits (the open loop).
+    fn envelope(&self) -> EnvelopeState {
+        EnvelopeState::NotRun
     }
 }

@@ -2,14 +2,48 @@
 //!
 //! Discrete LQR on the hover linearization discretized (zero-order hold) at the
 //! control period, with the report's weights (eq. 4.30-4.31). It tracks the
-//! reference position, velocity and yaw:
-//! ```text
-//! u = u_hover - K (x - x_ref),   x_ref = [p_ref, v_ref, 0, 0, psi_ref, 0, 0, 0]
-//! ```
-//! and the command is clamped to the rotor limits (the plant would clamp it anyway;
-//! clamping here keeps the controller's output within its own actuator model).
+//! reference position, velocity and yaw, `x_ref = [p_ref, v_ref, 0, 0, psi_ref, 0, 0, 0]`.
+//!
+//! # Two forms ([`LqrForm`])
+//! * [`LqrForm::Report`]: the report's law, `u = u_hover - K (x - x_ref)` clamped per rotor
+//!   to the rotor limits. Linear, so a large error asks for a large tilt: from a 3 m
+//!   offset at hover it flips the vehicle.
+//! * [`LqrForm::Envelope`] (the default): the same gain, made safe over the flight
+//!   envelope ([`crate::control::envelope`]):
+//!   1. **heading frame**: the horizontal position and velocity errors are rotated into
+//!      the current heading and the yaw error is wrapped to `(-pi, pi]`
+//!      ([`crate::control::heading`]), so the yaw-0 design is exact at any yaw;
+//!   2. **bounded approach speed**: the position error the gain sees is limited per axis
+//!      so that the speed it asks for at the velocity loop's equilibrium,
+//!      `(k_p / k_v) e_p`, stays within `max_correction_speed` (the NDI's rule), and the
+//!      yaw error so that the yaw rate it asks for, `(k_psi / k_r) e_psi`, stays within
+//!      `max_yaw_rate`; after the tilt governor, the roll and pitch errors relative to the
+//!      attitude the translation asks for are limited the same way by `max_rate`;
+//!   3. **tilt governor**: at the attitude loop's equilibrium the translational part of
+//!      the error asks for the roll and pitch `eta_eq = -K_eta^-1 K_trans e_trans` (read
+//!      off the gain in wrench coordinates, `K_w = M K`); when `|eta_eq|` exceeds
+//!      [`TILT_GOVERNOR`] `max_tilt`, the horizontal translational error is scaled down so
+//!      that it does not (the direction of the correction is kept);
+//!   4. **moments at the real attitude**: the Euler accelerations the moments ask for in
+//!      the hover model are realized exactly at the current attitude
+//!      ([`crate::control::attitude`]); **collective for tilt**: the thrust is divided by
+//!      `cos phi cos theta` (with the cosine floored at `cos max_tilt`), so a tilted
+//!      vehicle does not sink;
+//!   5. **allocation with priority** roll/pitch > yaw > collective
+//!      ([`crate::control::allocation::allocate`]) instead of clamping each rotor, so a
+//!      saturated collective never takes the moments away.
+//!
+//!   Near hover (small errors) steps 2, 3 and 5 are inactive and step 4 is second order:
+//!   the law is the report's.
 
+use super::allocation::allocate;
+use super::attitude::realize_hover_moments;
 use super::controller::{Controller, Observation};
+use super::envelope::{
+    validate_max_rate, validate_max_tilt, EnvelopeState, DEFAULT_MAX_RATE, DEFAULT_MAX_TILT,
+    DEFAULT_MAX_YAW_RATE,
+};
+use super::heading::{into_heading, wrap_angle};
 use crate::error::{check_obs, CtrlError};
 use crate::linalg::dare;
 use nalgebra::SMatrix;
@@ -25,6 +59,43 @@ pub const REPORT_Q: [f64; NX] = [
 /// The report's input weights, eq. 4.31: `diag(1e-3, 1e-3, 1e-3, 1e-3)` (1/N^2).
 pub const REPORT_R: [f64; NU] = [1e-3; NU];
 
+/// Fraction of `max_tilt` that the envelope form's tilt governor lets the translational
+/// error ask for: the rest is headroom for the attitude loop's transient and for the
+/// initial attitude error (measured on the envelope study, docs/controllers.md).
+pub const TILT_GOVERNOR: f64 = 1.0;
+
+/// Which LQR law (module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum LqrForm {
+    /// The report's law, clamped per rotor.
+    Report,
+    /// Heading frame, tilt governor, tilt-compensated collective, prioritized allocation.
+    #[default]
+    Envelope,
+}
+
+impl LqrForm {
+    /// Name (`"report"`, `"envelope"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Report => "report",
+            Self::Envelope => "envelope",
+        }
+    }
+
+    /// Parse `"report" | "envelope"`.
+    pub fn from_name(name: &str) -> Result<Self, CtrlError> {
+        match name {
+            "report" => Ok(Self::Report),
+            "envelope" => Ok(Self::Envelope),
+            _ => Err(CtrlError::InvalidSetting {
+                name: "form",
+                reason: "must be one of report, envelope",
+            }),
+        }
+    }
+}
+
 /// Settings of [`Lqr`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LqrSettings {
@@ -36,6 +107,20 @@ pub struct LqrSettings {
     pub dt: f64,
     /// Rotor limits the command is clamped to. Default 0.25x..1.75x hover speed.
     pub limits: RotorLimits,
+    /// The law. Default [`LqrForm::Envelope`].
+    pub form: LqrForm,
+    /// Tilt limit of the envelope form's governor (rad), in `(0, 1.24]`. Default
+    /// [`DEFAULT_MAX_TILT`] = 1.15 ([`crate::control::envelope`]).
+    pub max_tilt: f64,
+    /// Largest speed the envelope form asks for to close a position error, per axis
+    /// (m/s), finite and > 0. Default 2 (as NDI's).
+    pub max_correction_speed: f64,
+    /// Largest roll / pitch rate the envelope form asks for (rad/s), finite and > 0.
+    /// Default [`DEFAULT_MAX_RATE`] = 8.
+    pub max_rate: f64,
+    /// Largest yaw rate the envelope form asks for to close a yaw error (rad/s), finite
+    /// and > 0. Default [`DEFAULT_MAX_YAW_RATE`] = 3.
+    pub max_yaw_rate: f64,
 }
 
 impl Default for LqrSettings {
@@ -45,6 +130,11 @@ impl Default for LqrSettings {
             r: REPORT_R,
             dt: 0.02,
             limits: RotorLimits::default(),
+            form: LqrForm::Envelope,
+            max_tilt: DEFAULT_MAX_TILT,
+            max_correction_speed: 2.0,
+            max_rate: DEFAULT_MAX_RATE,
+            max_yaw_rate: DEFAULT_MAX_YAW_RATE,
         }
     }
 }
@@ -75,10 +165,22 @@ pub fn validate_lq(q: &[f64; NX], r: &[f64; NU], dt: f64) -> Result<(), CtrlErro
 }
 
 impl LqrSettings {
-    /// Check weights (Q >= 0, R > 0, finite), dt > 0 and the limits.
+    /// Check weights (Q >= 0, R > 0, finite), dt > 0, the limits and `max_tilt`.
     pub fn validate(&self) -> Result<(), CtrlError> {
         validate_lq(&self.q, &self.r, self.dt)?;
         self.limits.validate()?;
+        validate_max_tilt(self.max_tilt)?;
+        validate_max_rate(self.max_rate)?;
+        validate_max_rate(self.max_yaw_rate).map_err(|_| CtrlError::InvalidSetting {
+            name: "max_yaw_rate",
+            reason: "must be finite and > 0 (rad/s)",
+        })?;
+        if !(self.max_correction_speed.is_finite() && self.max_correction_speed > 0.0) {
+            return Err(CtrlError::InvalidSetting {
+                name: "max_correction_speed",
+                reason: "must be finite and > 0 (m/s)",
+            });
+        }
         Ok(())
     }
 }
@@ -135,10 +237,17 @@ impl LqrDesign {
 #[derive(Debug, Clone)]
 pub struct Lqr {
     params: Params,
-    limits: RotorLimits,
+    settings: LqrSettings,
     reference: AnyReference,
     design: LqrDesign,
+    /// The gain in wrench coordinates, `K_w = M K` (rows T, Mx, My, Mz).
+    k_wrench: SMatrix<f64, NU, NX>,
+    /// The mixer `M` (wrench = M u).
+    mixer: quad_dyn::Mixer,
+    /// The model (the attitude correction of the envelope form).
+    model: Quadrotor,
     saturated_steps: u64,
+    envelope: EnvelopeState,
 }
 
 impl Lqr {
@@ -151,27 +260,34 @@ impl Lqr {
     ) -> Result<Self, CtrlError> {
         settings.validate()?;
         let design = LqrDesign::new(&model, 0.0, &settings.q, &settings.r, settings.dt)?;
-        Ok(Self::from_design(
-            &model,
-            reference,
-            design,
-            settings.limits,
-        ))
+        Ok(Self::from_design(&model, reference, design, settings))
     }
 
-    /// The controller of an existing design (the MPC's fallback shares its design).
+    /// The controller of an existing design (the MPC's fallback shares its design);
+    /// `settings` give the form, limits and tilt limit (their `q`, `r`, `dt` are the
+    /// design's).
     pub fn from_design(
         model: &Quadrotor,
         reference: AnyReference,
         design: LqrDesign,
-        limits: RotorLimits,
+        settings: LqrSettings,
     ) -> Self {
+        let mixer = *model.mixer();
+        let mut k_wrench = SMatrix::<f64, NU, NX>::zeros();
+        for j in 0..NX {
+            let col = Input::from_iterator(design.k.column(j).iter().copied());
+            k_wrench.set_column(j, &mixer.wrench(&col));
+        }
         Self {
             params: *model.params(),
-            limits,
+            settings,
             reference,
             design,
+            k_wrench,
+            mixer,
+            model: *model,
             saturated_steps: 0,
+            envelope: EnvelopeState::NotRun,
         }
     }
 
@@ -185,12 +301,94 @@ impl Lqr {
         &self.reference
     }
 
-    /// The saturated LQR command for the true state `x` at time `t` (s): the law,
-    /// clamped to the rotor limits (N). `x` and `t` must be finite.
+    /// The command for the true state `x` at time `t` (s), within the rotor limits (N),
+    /// and whether a limit was active (a rotor clamped, the governor or the allocation
+    /// limiting). `x` and `t` must be finite.
     #[inline]
     pub fn command(&self, t: f64, x: &State) -> (Input, bool) {
         let x_ref = self.reference.sample(t).state();
-        self.limits.saturate(&self.params, &self.law(x, &x_ref))
+        match self.settings.form {
+            LqrForm::Report => self
+                .settings
+                .limits
+                .saturate(&self.params, &self.law(x, &x_ref)),
+            LqrForm::Envelope => self.envelope_law(x, &x_ref),
+        }
+    }
+
+    /// The envelope form (module documentation).
+    fn envelope_law(&self, x: &State, x_ref: &State) -> (Input, bool) {
+        let psi = x[8];
+        let mut e = x - x_ref;
+        into_heading(&mut e, psi);
+        e[8] = wrap_angle(e[8]);
+        let kw = &self.k_wrench;
+        // bounded approach speed: position error limited per axis so that the speed the
+        // gain asks for, (k_p / k_v) e_p, stays within max_correction_speed (pitch row
+        // for x, roll row for y, thrust row for z)
+        let v_max = self.settings.max_correction_speed;
+        let mut governed = false;
+        for (pos, vel, row, v_max) in [
+            (0usize, 3usize, 2usize, v_max),
+            (1, 4, 1, v_max),
+            (2, 5, 0, v_max),
+            (8, 11, 3, self.settings.max_yaw_rate),
+        ] {
+            let ratio = (kw[(row, vel)] / kw[(row, pos)]).abs();
+            if ratio.is_finite() && ratio > 0.0 {
+                let e_max = v_max * ratio;
+                if e[pos].abs() > e_max {
+                    e[pos] = e_max.copysign(e[pos]);
+                    governed = true;
+                }
+            }
+        }
+        // tilt governor: the roll / pitch the translational error asks for
+        let trans = [0usize, 1, 3, 4];
+        let demand = |row: usize, col: usize, e: &State| -> f64 {
+            -trans.iter().map(|&j| kw[(row, j)] * e[j]).sum::<f64>() / kw[(row, col)]
+        };
+        let (phi_eq, theta_eq) = (demand(1, 6, &e), demand(2, 7, &e));
+        let asked = phi_eq.hypot(theta_eq);
+        let cap = TILT_GOVERNOR * self.settings.max_tilt;
+        let tilt_governed = asked.is_finite() && asked > cap;
+        governed |= tilt_governed;
+        if tilt_governed {
+            let k = cap / asked;
+            for j in trans {
+                e[j] *= k;
+            }
+        }
+        // bounded roll / pitch rate: the attitude error relative to the governed target,
+        // e_eta - eta_eq, is limited so that the rate it asks for, (k_eta / k_rate) times
+        // it, stays within max_rate
+        for (row, angle, rate) in [(1usize, 6usize, 9usize), (2, 7, 10)] {
+            let eq = demand(row, angle, &e);
+            let ratio = (kw[(row, rate)] / kw[(row, angle)]).abs();
+            if eq.is_finite() && ratio.is_finite() && ratio > 0.0 {
+                let a_max = self.settings.max_rate * ratio;
+                let a = e[angle] - eq;
+                if a.abs() > a_max {
+                    e[angle] = eq + a_max.copysign(a);
+                    governed = true;
+                }
+            }
+        }
+        // wrench of the law, its moments realized at the real attitude, collective
+        // compensated for the tilt
+        let w = self.mixer.wrench(&self.design.u_hover) - kw * e;
+        let mut w = realize_hover_moments(&self.model, x, &w);
+        let cos_tilt = (x[6].cos() * x[7].cos()).max(self.settings.max_tilt.cos());
+        w[0] /= cos_tilt;
+        let p = &self.params;
+        let lim = &self.settings.limits;
+        let (u, sat) = allocate(p, lim.thrust_min(p), lim.thrust_max(p), &w);
+        (u, sat || governed)
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &LqrSettings {
+        &self.settings
     }
 
     /// Feedback gain `K` (4 x 12), `u = u_hover - K (x - x_ref)`.
@@ -203,7 +401,8 @@ impl Lqr {
         &self.design.p
     }
 
-    /// Number of steps whose command was clamped by the rotor limits.
+    /// Number of steps whose command was limited (a rotor clamped; in the envelope form
+    /// also the tilt governor or the allocation).
     pub fn saturated_steps(&self) -> u64 {
         self.saturated_steps
     }
@@ -223,6 +422,8 @@ impl Controller for Lqr {
     fn step(&mut self, t: f64, obs: &Observation) -> Result<Input, CtrlError> {
         check_obs("state", obs.state.as_slice())?;
         check_obs("time", &[t])?;
+        self.envelope =
+            EnvelopeState::of(&obs.state, self.settings.max_tilt, self.settings.max_rate);
         let (u, clamped) = self.command(t, &obs.state);
         if clamped {
             self.saturated_steps += 1;
@@ -232,5 +433,10 @@ impl Controller for Lqr {
 
     fn reset(&mut self) {
         self.saturated_steps = 0;
+        self.envelope = EnvelopeState::NotRun;
+    }
+
+    fn envelope(&self) -> EnvelopeState {
+        self.envelope
     }
 }

@@ -2,13 +2,19 @@
 //! implements, and the controllers: [`lqr`] (report ch. 4, with saturation), [`mpc`]
 //! (constrained linear MPC, ch. 4), [`ndi`] (dynamic inversion, ch. 5), [`andi`]
 //! (NDI on the wind filter's estimates, ch. 6.3) and [`open_loop`] (the uncontrolled
-//! baseline). Controllers use [`crate::estimation`], never [`crate::sim`].
+//! baseline). [`envelope`] holds the limits they share (tilt, rate) and the envelope
+//! state they report. Controllers use [`crate::estimation`], never [`crate::sim`].
 
+pub mod allocation;
 pub mod andi;
+pub mod attitude;
 pub mod controller;
+pub mod envelope;
+pub mod heading;
 pub mod lqr;
 pub mod mpc;
 pub mod ndi;
 pub mod open_loop;
 
 pub use controller::{Controller, Observation};
+pub use envelope::EnvelopeState;

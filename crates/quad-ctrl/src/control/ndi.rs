@@ -21,8 +21,11 @@
 //! ```
 //!
 //! (`F_w_est` = 0 for plain NDI, the UKF's wind estimate for ANDI, eq. 6.18-6.20).
-//! `F` is limited to a tilt of at most `max_tilt` from vertical by scaling its
-//! horizontal part, and its vertical part is kept >= `min_vertical_force` m g.
+//! `F` is limited with **priority to altitude** (thrust along body z holds the vehicle
+//! up first): its vertical part is kept in `[min_vertical_force m g, T_max]` (`T_max` the
+//! four rotors' maximum thrust), then its horizontal part is scaled down to
+//! `|F_h| <= min(F_z tan(max_tilt), sqrt(T_max^2 - F_z^2))`, so the commanded tilt
+//! stays within `max_tilt` ([`crate::control::envelope`]) and the thrust within reach.
 //! The attitude that points the body z axis along `b = F / |F|` at the reference
 //! yaw `psi*` solves `R(phi*, theta*, psi*) e3 = b` exactly. With
 //! `b' = Rz(psi*)^T b = Ry(theta) Rx(phi) e3 = [cos phi sin theta, -sin phi, cos phi cos theta]`:
@@ -45,28 +48,40 @@
 //!
 //! ```text
 //! v_z   = F_z / m + f_vz(x)                   (the PID on z of the outer loop, after the tilt limit)
-//! v_eta = Kp_a (eta* - eta) - Kd_a eta' + Ki_a int (eta* - eta) dt
+//! v_eta = Kd_a (sat(Kp_a / Kd_a (eta* - eta), [max_rate, max_rate, max_yaw_rate]) - eta')
+//!         + Ki_a int (eta* - eta) dt
 //! ```
+//!
+//! identical to the PD `Kp_a (eta* - eta) - Kd_a eta'` while the rate it asks for,
+//! `(Kp_a / Kd_a) (eta* - eta)`, is within `max_rate` (rad/s); beyond, large attitude
+//! errors are closed at that rate instead of by a saturated high-gain PD.
 //!
 //! and the rows `vz, phidot, thetadot, psidot` of `x' = f(x) + g(x) u`
 //! ([`Quadrotor::drift`], [`Quadrotor::input_matrix`]) form an invertible 4x4 map
 //! `G4`; `u = G4^{-1} (v - f4)` is exactly the pseudo-inverse of eq. 5.2 on the
 //! actuated rows. `f` includes drag and the wind estimate.
 //!
-//! **Allocation** ([`allocate`]): the rotor thrusts are clamped to
+//! **Allocation** ([`super::allocation::allocate`]): the rotor thrusts are clamped to
 //! [`RotorLimits`] with priority roll/pitch moment > yaw moment > collective thrust;
 //! the result is always finite and within the limits.
 //!
 //! **Anti-windup**: every integrator is clamped (`|Ki int| <= *_integral_limit`)
 //! and frozen on a step whose command was tilt-limited (outer) or saturated by the
-//! allocation (inner and outer).
+//! allocation or rate-limited (inner and outer); an axis whose position error is closed at
+//! `max_correction_speed` does not integrate it (the integral is for steady errors).
 //!
 //! Gains and how they were chosen: see `docs/controllers.md`.
 
+use super::allocation::allocate;
 use super::controller::{Controller, Observation};
+use super::envelope::{
+    validate_max_rate, validate_max_tilt, EnvelopeState, DEFAULT_MAX_RATE, DEFAULT_MAX_TILT,
+    DEFAULT_MAX_YAW_RATE,
+};
+use super::heading::wrap_angle;
 use crate::error::{check_obs, CtrlError};
 use nalgebra::{Matrix4, Vector3, Vector4};
-use quad_dyn::{AnyReference, Input, Params, Quadrotor, Reference, RotorLimits, State, StateExt};
+use quad_dyn::{AnyReference, Input, Quadrotor, Reference, RotorLimits, State, StateExt};
 
 /// Tuning and limits of [`Ndi`]. Defaults are the tuned S1 values (`docs/controllers.md`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -96,8 +111,19 @@ pub struct NdiSettings {
     pub att_ki: Vector3<f64>,
     /// Limit of the inner integral action `|Ki_a int e|` per angle (rad/s^2). Default 20.
     pub att_integral_limit: f64,
-    /// Largest tilt of the commanded thrust vector from vertical (rad), in (0, 1.4]. Default 1.2.
+    /// Largest tilt of the commanded thrust vector from vertical (rad), in
+    /// `(0, 1.24]`. Default [`DEFAULT_MAX_TILT`] = 1.15 ([`crate::control::envelope`]).
     pub max_tilt: f64,
+    /// Largest roll and pitch rate the attitude loop asks for (rad/s), finite and > 0.
+    /// Default [`DEFAULT_MAX_RATE`] = 8.
+    pub max_rate: f64,
+    /// Largest yaw rate the attitude loop asks for (rad/s), finite and > 0. Default
+    /// [`DEFAULT_MAX_YAW_RATE`] = 3.
+    pub max_yaw_rate: f64,
+    /// Cutoff of a first-order low-pass on the outer loop's feedback acceleration (Hz);
+    /// 0 turns it off. Default 0 (NDI on the true state needs none; ANDI's default sets
+    /// one against the estimate's noise, docs/controllers.md).
+    pub accel_filter_hz: f64,
     /// Smallest vertical component of the commanded force, as a fraction of `m g`, in (0, 1]. Default 0.1.
     pub min_vertical_force: f64,
     /// Rotor limits the allocation respects. Default: [`RotorLimits::default`] (S1's plant limits).
@@ -118,7 +144,10 @@ impl Default for NdiSettings {
             att_kd: Vector3::new(40.0, 40.0, 20.0),
             att_ki: Vector3::new(200.0, 200.0, 50.0),
             att_integral_limit: 20.0,
-            max_tilt: 1.2,
+            max_tilt: DEFAULT_MAX_TILT,
+            max_rate: DEFAULT_MAX_RATE,
+            max_yaw_rate: DEFAULT_MAX_YAW_RATE,
+            accel_filter_hz: 0.0,
             min_vertical_force: 0.1,
             limits: RotorLimits::default(),
             dt: 0.02,
@@ -148,8 +177,9 @@ fn pos3(name: &'static str, v: &Vector3<f64>) -> Result<(), CtrlError> {
 
 impl NdiSettings {
     /// Check every setting: `kp, kv, att_kp, att_kd` finite and > 0; `ki, att_ki`
-    /// finite and >= 0; integral limits finite and >= 0; `max_tilt` in (0, 1.4];
-    /// `min_vertical_force` in (0, 1]; limits valid; `dt` finite and > 0.
+    /// finite and >= 0; integral limits finite and >= 0; `max_tilt` in (0, 1.24];
+    /// `max_rate` finite and > 0; `min_vertical_force` in (0, 1]; limits valid; `dt`
+    /// finite and > 0.
     pub fn validate(&self) -> Result<(), CtrlError> {
         pos3("kp", &self.kp)?;
         pos3("kv", &self.kv)?;
@@ -161,14 +191,16 @@ impl NdiSettings {
             ("integral_limit", self.integral_limit),
             ("max_correction_speed", self.max_correction_speed),
             ("att_integral_limit", self.att_integral_limit),
+            ("accel_filter_hz", self.accel_filter_hz),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(invalid(name, "must be finite and >= 0"));
             }
         }
-        if !(self.max_tilt > 0.0 && self.max_tilt <= 1.4) {
-            return Err(invalid("max_tilt", "must be in (0, 1.4] rad"));
-        }
+        validate_max_tilt(self.max_tilt)?;
+        validate_max_rate(self.max_rate)?;
+        validate_max_rate(self.max_yaw_rate)
+            .map_err(|_| invalid("max_yaw_rate", "must be finite and > 0 (rad/s)"))?;
         if !(self.min_vertical_force > 0.0 && self.min_vertical_force <= 1.0) {
             return Err(invalid("min_vertical_force", "must be in (0, 1]"));
         }
@@ -226,21 +258,11 @@ pub struct Ndi {
     thrust_max: f64,
     int_pos: Vector3<f64>,
     int_att: Vector3<f64>,
+    /// State of the feedback-acceleration low-pass (m/s^2), `None` before the first step.
+    accel_filtered: Option<Vector3<f64>>,
     last: NdiInternals,
     fallbacks: u64,
-}
-
-/// Wrap an angle to `(-pi, pi]` (rad).
-#[inline]
-fn wrap_angle(a: f64) -> f64 {
-    let two_pi = 2.0 * core::f64::consts::PI;
-    let mut r = a % two_pi;
-    if r > core::f64::consts::PI {
-        r -= two_pi;
-    } else if r <= -core::f64::consts::PI {
-        r += two_pi;
-    }
-    r
+    envelope: EnvelopeState,
 }
 
 /// Clamp each entry of `v` to `[-lim, lim]`.
@@ -262,63 +284,6 @@ fn clamp_integral(i: &Vector3<f64>, ki: &Vector3<f64>, limit: f64) -> Vector3<f6
     })
 }
 
-/// `v` limited to `[lo, hi]` without panicking when rounding makes `lo > hi` (gives `hi`).
-#[inline]
-fn clampf(v: f64, lo: f64, hi: f64) -> f64 {
-    v.max(lo).min(hi)
-}
-
-/// Rotor thrusts for a wrench `[T, Mx, My, Mz]` within `[fmin, fmax]` per rotor, with
-/// priority roll/pitch moment > yaw moment > collective thrust. Returns the thrusts
-/// and whether anything had to be clamped.
-///
-/// With the plus layout of [`quad_dyn::Mixer`], rotors 1 and 3 carry the pitch
-/// moment `My = l (f3 - f1)`, rotors 2 and 4 the roll moment `Mx = l (f4 - f2)`; the
-/// pair means `c13, c24` carry the thrust `T = 2 (c13 + c24)` and the yaw moment
-/// `Mz = 2 k (c24 - c13)`, `k = Km / Kf`. So: (1) each half-difference is clamped to
-/// `(fmax - fmin) / 2`; (2) the yaw split `c24 - c13` is clamped to what the pair
-/// means allow given those differences; (3) `T` is clamped to what is left. Each step
-/// is exact when no clamp is active, so a feasible wrench is reproduced exactly.
-///
-/// Why yaw before thrust: with thrust first, a sustained maximum-thrust demand (a
-/// large climb error) leaves the yaw axis no authority at all, and the pair means are
-/// then forced to values whose difference has an arbitrary sign; in the tilted-start
-/// test that spun the vehicle up to 15 rad/s. Yaw before thrust costs at most the
-/// collective margin the (small, in S1 zero-reference) yaw demand needs.
-/// Non-finite wrench entries are treated as 0 (callers check finiteness first).
-pub fn allocate(p: &Params, fmin: f64, fmax: f64, w: &Vector4<f64>) -> (Input, bool) {
-    let l = p.arm;
-    let k = p.yaw_ratio();
-    let fin = |v: f64| if v.is_finite() { v } else { 0.0 };
-    let half = 0.5 * (fmax - fmin);
-    let mut sat = !w.iter().all(|v| v.is_finite());
-    // (1) roll/pitch half-differences
-    let d24_des = fin(w[1]) / (2.0 * l);
-    let d13_des = fin(w[2]) / (2.0 * l);
-    let d24 = clampf(d24_des, -half, half);
-    let d13 = clampf(d13_des, -half, half);
-    sat |= d24 != d24_des || d13 != d13_des;
-    // feasible pair means
-    let (lo24, hi24) = (fmin + d24.abs(), fmax - d24.abs());
-    let (lo13, hi13) = (fmin + d13.abs(), fmax - d13.abs());
-    // (2) yaw: delta = c24 - c13 = Mz / (2 k)
-    let delta_des = if k > 0.0 { fin(w[3]) / (2.0 * k) } else { 0.0 };
-    let delta = clampf(delta_des, lo24 - hi13, hi24 - lo13);
-    sat |= delta != delta_des;
-    // (3) collective: c13 = (T/2 - delta) / 2 within what keeps both pairs feasible
-    let c13_des = 0.5 * (0.5 * fin(w[0]) - delta);
-    let c13 = clampf(c13_des, lo13.max(lo24 - delta), hi13.min(hi24 - delta));
-    sat |= (c13 - c13_des).abs() > 1e-12 * (1.0 + c13_des.abs());
-    let c24 = c13 + delta;
-    let u = Input::new(
-        clampf(c13 - d13, fmin, fmax),
-        clampf(c24 - d24, fmin, fmax),
-        clampf(c13 + d13, fmin, fmax),
-        clampf(c24 + d24, fmin, fmax),
-    );
-    (u, sat)
-}
-
 impl Ndi {
     /// Build the controller; fails if the settings are invalid.
     pub fn new(
@@ -336,8 +301,10 @@ impl Ndi {
             settings,
             int_pos: Vector3::zeros(),
             int_att: Vector3::zeros(),
+            accel_filtered: None,
             last: NdiInternals::default(),
             fallbacks: 0,
+            envelope: EnvelopeState::NotRun,
         })
     }
 
@@ -374,6 +341,7 @@ impl Ndi {
         let s = self.settings;
         let p = *self.model.params();
         let r = self.reference.sample(t);
+        self.envelope = EnvelopeState::of(x, s.max_tilt, s.max_rate);
         let pos = x.position();
         let vel = x.velocity();
         let eul = x.euler();
@@ -385,18 +353,38 @@ impl Ndi {
         let v_corr = Vector3::from_fn(|i, _| {
             (s.kp[i] / s.kv[i] * e_p[i]).clamp(-s.max_correction_speed, s.max_correction_speed)
         });
-        let a_d = r.acc + s.kv.component_mul(&(e_v + v_corr)) + s.ki.component_mul(&self.int_pos);
+        let a_fb = s.kv.component_mul(&(e_v + v_corr)) + s.ki.component_mul(&self.int_pos);
+        let a_fb = if s.accel_filter_hz > 0.0 {
+            // first-order low-pass of the feedback acceleration (the feed-forward r.acc
+            // is exact and passes unfiltered)
+            let alpha = 1.0 - (-2.0 * core::f64::consts::PI * s.accel_filter_hz * s.dt).exp();
+            let f = match self.accel_filtered {
+                Some(prev) => prev + (a_fb - prev) * alpha,
+                None => a_fb,
+            };
+            self.accel_filtered = Some(f);
+            f
+        } else {
+            a_fb
+        };
+        let a_d = r.acc + a_fb;
 
         // Force vector, exact inversion of eq. 2.28.
         let mut f = (a_d + Vector3::new(0.0, 0.0, p.g)) * p.mass + vel * p.drag - wind_est;
+        // Priority to altitude: the vertical part first, within [fz_min, T_max]; the
+        // horizontal part then gets what the tilt cone and the thrust magnitude leave.
         let mut tilt_limited = false;
         let fz_min = s.min_vertical_force * p.mass * p.g;
+        let t_max = 4.0 * self.thrust_max;
         if f[2] < fz_min {
             f[2] = fz_min;
             tilt_limited = true;
+        } else if f[2] > t_max {
+            f[2] = t_max;
+            tilt_limited = true;
         }
         let h = (f[0] * f[0] + f[1] * f[1]).sqrt();
-        let h_max = f[2] * s.max_tilt.tan();
+        let h_max = (f[2] * s.max_tilt.tan()).min((t_max * t_max - f[2] * f[2]).max(0.0).sqrt());
         if h > h_max {
             let k = h_max / h;
             f[0] *= k;
@@ -412,8 +400,15 @@ impl Ndi {
         // Inner loop: pseudo-control on z (through F_z) and the Euler angles.
         let mut e_att = att_ref - eul;
         e_att[2] = wrap_angle(e_att[2]);
-        let v_eta = s.att_kp.component_mul(&e_att) - s.att_kd.component_mul(&rates)
-            + s.att_ki.component_mul(&self.int_att);
+        let rate_des = s.att_kp.component_div(&s.att_kd).component_mul(&e_att);
+        let rate_cmd = Vector3::new(
+            rate_des[0].clamp(-s.max_rate, s.max_rate),
+            rate_des[1].clamp(-s.max_rate, s.max_rate),
+            rate_des[2].clamp(-s.max_yaw_rate, s.max_yaw_rate),
+        );
+        let rate_limited = rate_cmd != rate_des;
+        let v_eta =
+            s.att_kd.component_mul(&(rate_cmd - rates)) + s.att_ki.component_mul(&self.int_att);
 
         // Exact inversion on the actuated rows, eq. 5.2.
         let fx = self.model.drift(x, wind_est);
@@ -444,10 +439,18 @@ impl Ndi {
         }
 
         // Integrators with anti-windup: clamp, and freeze when the command was limited.
-        if !(saturated || tilt_limited) {
-            self.int_pos = clamp_integral(&(self.int_pos + e_p * s.dt), &s.ki, s.integral_limit);
+        if !(saturated || tilt_limited || rate_limited) {
+            // an axis closing a large error at the correction-speed limit does not integrate
+            let e_int = Vector3::from_fn(|i, _| {
+                if (s.kp[i] / s.kv[i] * e_p[i]).abs() < s.max_correction_speed {
+                    e_p[i]
+                } else {
+                    0.0
+                }
+            });
+            self.int_pos = clamp_integral(&(self.int_pos + e_int * s.dt), &s.ki, s.integral_limit);
         }
-        if !saturated {
+        if !(saturated || rate_limited) {
             self.int_att = clamp_integral(
                 &(self.int_att + clamp3(&e_att, 1.0) * s.dt),
                 &s.att_ki,
@@ -473,8 +476,10 @@ impl Ndi {
     pub fn reset_state(&mut self) {
         self.int_pos = Vector3::zeros();
         self.int_att = Vector3::zeros();
+        self.accel_filtered = None;
         self.last = NdiInternals::default();
         self.fallbacks = 0;
+        self.envelope = EnvelopeState::NotRun;
     }
 }
 
@@ -495,54 +500,8 @@ impl Controller for Ndi {
     fn fallback_count(&self) -> u64 {
         self.fallbacks
     }
-}
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn allocation_reproduces_feasible_wrench() {
-        let p = Params::default();
-        let model = Quadrotor::new(p).unwrap();
-        let lim = RotorLimits::default();
-        let (lo, hi) = (lim.thrust_min(&p), lim.thrust_max(&p));
-        let w = Vector4::new(5.0, 0.05, -0.08, 0.1);
-        let (u, sat) = allocate(&p, lo, hi, &w);
-        assert!(!sat);
-        assert!((model.mixer().wrench(&u) - w).norm() < 1e-12);
-    }
-
-    #[test]
-    fn allocation_keeps_roll_pitch_then_yaw() {
-        let p = Params::default();
-        let model = Quadrotor::new(p).unwrap();
-        let lim = RotorLimits::default();
-        let (lo, hi) = (lim.thrust_min(&p), lim.thrust_max(&p));
-        // huge yaw demand: roll and pitch survive, yaw is reduced to its maximum
-        let w = Vector4::new(6.0, 0.1, -0.1, 50.0);
-        let (u, sat) = allocate(&p, lo, hi, &w);
-        assert!(sat);
-        assert!(u.iter().all(|f| *f >= lo && *f <= hi));
-        let got = model.mixer().wrench(&u);
-        assert!((got[1] - w[1]).abs() < 1e-12 && (got[2] - w[2]).abs() < 1e-12);
-        assert!(got[3] > 0.0 && got[3] < w[3]);
-        // maximum thrust demand with a small yaw demand: yaw kept exactly, thrust reduced
-        let w = Vector4::new(100.0, 0.1, -0.1, -0.2);
-        let (u, sat) = allocate(&p, lo, hi, &w);
-        assert!(sat);
-        let got = model.mixer().wrench(&u);
-        assert!((got.fixed_rows::<3>(1) - w.fixed_rows::<3>(1)).norm() < 1e-12);
-        assert!(got[0] < w[0] && got[0] > 2.5 * p.mass * p.g);
-        // non-finite wrench still gives finite thrusts within limits
-        let (u, sat) = allocate(&p, lo, hi, &Vector4::new(f64::NAN, 0.0, f64::INFINITY, 0.0));
-        assert!(sat);
-        assert!(u.iter().all(|f| f.is_finite() && *f >= lo && *f <= hi));
-    }
-
-    #[test]
-    fn wrap() {
-        assert!((wrap_angle(3.0 * core::f64::consts::PI) - core::f64::consts::PI).abs() < 1e-12);
-        assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-15);
+    fn envelope(&self) -> EnvelopeState {
+        self.envelope
     }
 }

@@ -11,14 +11,18 @@
 //!   the defaults and rejects names that no setting takes.
 //!
 //! Options per controller (all optional; defaults are the settings' documented defaults):
-//! * `lqr`: `q` (12), `r` (4).
+//! * `lqr`: `q` (12), `r` (4), `form` (`"envelope"` | `"report"`), `max_tilt`,
+//!   `max_correction_speed`, `max_rate`, `max_yaw_rate`.
 //! * `ndi`: `kp`, `kv`, `ki`, `att_kp`, `att_kd`, `att_ki` (3 each, or one number),
 //!   `integral_limit`, `max_correction_speed`, `att_integral_limit`, `max_tilt`,
-//!   `min_vertical_force`.
+//!   `max_rate`, `max_yaw_rate`, `accel_filter_hz`, `min_vertical_force`.
 //! * `andi`: the `ndi` options, `measurement` (`"full"` | `"report"`), `wind_compensation`.
 //! * `mpc`: `horizon`, `state_constraints`, `vz_max`, `vz_soft`, `soft_penalty`, `q` (12),
 //!   `r` (4), `relative_to_reference`, `tol`, `max_iter`, `time_limit`,
-//!   `iterative_refinement`, `fast_path`, `admm_max_iter`, `admm_sigma`, `offset_free`.
+//!   `iterative_refinement`, `fast_path`, `admm_max_iter`, `admm_sigma`, `offset_free`,
+//!   `tilt_constraints`, `max_tilt`, `rate_constraints`, `max_rate`, `envelope_penalty`,
+//!   `heading_frame`, `max_position_error` (inf: off), `tilt_compensation`,
+//!   `exact_attitude`, `max_yaw_error`.
 //! * `open_loop`: `thrust` (4, or one number; N).
 
 pub mod options;
@@ -26,7 +30,7 @@ pub mod options;
 pub use options::{OptValue, Options};
 
 use crate::control::andi::{Andi, AndiSettings};
-use crate::control::lqr::{Lqr, LqrSettings};
+use crate::control::lqr::{Lqr, LqrForm, LqrSettings};
 use crate::control::mpc::{Mpc, MpcSettings};
 use crate::control::ndi::{Ndi, NdiSettings};
 use crate::control::open_loop::{OpenLoop, OpenLoopSettings};
@@ -259,6 +263,21 @@ impl ControllerSpec {
                 if let Some(r) = options.take_vec::<NU>("r")? {
                     s.r = r;
                 }
+                if let Some(f) = options.take_str("form")? {
+                    s.form = LqrForm::from_name(&f)?;
+                }
+                if let Some(v) = options.take_f64("max_tilt")? {
+                    s.max_tilt = v;
+                }
+                if let Some(v) = options.take_f64("max_correction_speed")? {
+                    s.max_correction_speed = v;
+                }
+                if let Some(v) = options.take_f64("max_rate")? {
+                    s.max_rate = v;
+                }
+                if let Some(v) = options.take_f64("max_yaw_rate")? {
+                    s.max_yaw_rate = v;
+                }
             }
             Self::Ndi(s) => apply_ndi(&mut options, s)?,
             Self::Andi(s) => {
@@ -279,6 +298,26 @@ impl ControllerSpec {
         }
         options.finish(kind.name())?;
         Ok(spec)
+    }
+
+    /// The controller's tilt limit (rad); `None` for the open loop.
+    pub fn max_tilt(&self) -> Option<f64> {
+        match self {
+            Self::Lqr(s) => Some(s.max_tilt),
+            Self::Ndi(s) => Some(s.max_tilt),
+            Self::Andi(s) => Some(s.ndi.max_tilt),
+            Self::Mpc(s) => Some(s.max_tilt),
+            Self::OpenLoop(_) => None,
+        }
+    }
+
+    /// The controller's vertical-speed bound (m/s), if it has one (the MPC with
+    /// `state_constraints`).
+    pub fn vz_max(&self) -> Option<f64> {
+        match self {
+            Self::Mpc(s) if s.state_constraints => Some(s.vz_max),
+            _ => None,
+        }
     }
 
     /// Check the settings (the same check the constructor makes).
@@ -335,6 +374,9 @@ fn apply_ndi(o: &mut Options, s: &mut NdiSettings) -> Result<(), FactoryError> {
         ("max_correction_speed", &mut s.max_correction_speed),
         ("att_integral_limit", &mut s.att_integral_limit),
         ("max_tilt", &mut s.max_tilt),
+        ("max_rate", &mut s.max_rate),
+        ("max_yaw_rate", &mut s.max_yaw_rate),
+        ("accel_filter_hz", &mut s.accel_filter_hz),
         ("min_vertical_force", &mut s.min_vertical_force),
     ] {
         if let Some(v) = o.take_f64(key)? {
@@ -355,6 +397,11 @@ fn apply_mpc(o: &mut Options, s: &mut MpcSettings) -> Result<(), FactoryError> {
         ("iterative_refinement", &mut s.iterative_refinement),
         ("fast_path", &mut s.fast_path),
         ("offset_free", &mut s.offset_free),
+        ("tilt_constraints", &mut s.tilt_constraints),
+        ("rate_constraints", &mut s.rate_constraints),
+        ("heading_frame", &mut s.heading_frame),
+        ("tilt_compensation", &mut s.tilt_compensation),
+        ("exact_attitude", &mut s.exact_attitude),
     ] {
         if let Some(v) = o.take_bool(key)? {
             *field = v;
@@ -365,6 +412,10 @@ fn apply_mpc(o: &mut Options, s: &mut MpcSettings) -> Result<(), FactoryError> {
         ("soft_penalty", &mut s.soft_penalty),
         ("tol", &mut s.tol),
         ("admm_sigma", &mut s.fast.admm_sigma),
+        ("max_tilt", &mut s.max_tilt),
+        ("max_rate", &mut s.max_rate),
+        ("envelope_penalty", &mut s.envelope_penalty),
+        ("max_yaw_error", &mut s.max_yaw_error),
     ] {
         if let Some(v) = o.take_f64(key)? {
             *field = v;
@@ -384,6 +435,9 @@ fn apply_mpc(o: &mut Options, s: &mut MpcSettings) -> Result<(), FactoryError> {
     }
     if let Some(v) = o.take_f64_or_inf("time_limit")? {
         s.time_limit = v;
+    }
+    if let Some(v) = o.take_f64_or_inf("max_position_error")? {
+        s.max_position_error = v;
     }
     if let Some(v) = o.take_usize("admm_max_iter")? {
         s.fast.admm_max_iter = v;

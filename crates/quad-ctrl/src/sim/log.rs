@@ -5,6 +5,7 @@
 //! allocated, never an abort.
 
 use super::metrics::Metrics;
+use super::monitor::Loss;
 use crate::error::CtrlError;
 use nalgebra::Vector3;
 use quad_dyn::{Input, State};
@@ -24,8 +25,12 @@ pub struct SimLog {
     /// Reference state at the control instant: position, velocity, yaw; other entries 0
     /// ([`quad_dyn::RefPoint::state`]).
     pub x_ref: Vec<State>,
-    /// Rotor thrusts applied over the following control period, after the limits (N).
+    /// Rotor thrusts produced over the following control period (N): the mean over the
+    /// period of what the rotors gave (equal to `u_cmd` without rotor lag).
     pub u: Vec<Input>,
+    /// Rotor thrusts commanded for the following control period, after the plant's
+    /// actuator limits (N).
+    pub u_cmd: Vec<Input>,
     /// Rotor speeds of `u` (rpm).
     pub rpm: Vec<Input>,
     /// True external force at the control instant (N, inertial), without the noise part.
@@ -48,9 +53,9 @@ fn reserve<T>(v: &mut Vec<T>, n: usize) -> Result<(), CtrlError> {
 
 impl SimLog {
     /// Bytes one logged step takes (with the wind estimate).
-    pub const BYTES_PER_STEP: u128 = (3 * core::mem::size_of::<f64>()
+    pub const BYTES_PER_STEP: u128 = (2 * core::mem::size_of::<f64>()
         + 2 * core::mem::size_of::<State>()
-        + 2 * core::mem::size_of::<Input>()
+        + 3 * core::mem::size_of::<Input>()
         + 2 * core::mem::size_of::<Vector3<f64>>()
         + core::mem::size_of::<bool>()) as u128;
 
@@ -80,6 +85,7 @@ impl SimLog {
         reserve(&mut log.x, steps)?;
         reserve(&mut log.x_ref, steps)?;
         reserve(&mut log.u, steps)?;
+        reserve(&mut log.u_cmd, steps)?;
         reserve(&mut log.rpm, steps)?;
         reserve(&mut log.wind, steps)?;
         if wind_est {
@@ -115,7 +121,9 @@ pub struct SimResult {
     pub controller_errors: u64,
     /// Steps on which the controller applied its internal fallback.
     pub fallbacks: u64,
-    /// True if the run stopped early because the state became non-finite or left
-    /// the 10 km box (the log ends there).
+    /// True if the run stopped early because the vehicle was lost (`lost` says when and
+    /// why; the log ends there).
     pub diverged: bool,
+    /// When and why the supervision ended the run ([`super::monitor`]), if it did.
+    pub lost: Option<Loss>,
 }

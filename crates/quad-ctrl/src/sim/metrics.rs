@@ -5,7 +5,8 @@ use super::scenario::Scenario;
 use nalgebra::Vector3;
 use quad_dyn::Params;
 
-/// Time after which the wind-estimate error is measured (s): the filter's transient.
+/// Time after the start after which the wind-estimate error is measured (s): the
+/// filter's transient.
 pub const WIND_EST_SETTLE: f64 = 10.0;
 
 /// Summary of a run. Means are over control instants (uniformly spaced).
@@ -66,7 +67,7 @@ impl Metrics {
             let mut s = 0.0;
             let mut c = 0usize;
             for ((t, est), truth) in log.t.iter().zip(w.iter()).zip(log.wind.iter()) {
-                if *t >= WIND_EST_SETTLE {
+                if *t - scenario.t0 >= WIND_EST_SETTLE {
                     s += (est - truth).norm_squared();
                     c += 1;
                 }

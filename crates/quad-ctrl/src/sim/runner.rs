@@ -3,8 +3,9 @@
 //! ```text
 //! sensors.measure(x)            -> Observation { state, measurement, last_input }
 //! controller.step(t, &obs)      -> u_cmd          (estimator and solver inside)
-//! limits.saturate(u_cmd)        -> u_applied      (the plant's actuator limits)
-//! RK4 substeps of the plant     -> x              (input and wind held per substep)
+//! limits.saturate(u_cmd)        -> u_sat          (the plant's actuator limits)
+//! per plant substep:  rotor lag -> thrust; RK4 -> x   (thrust and wind held per substep)
+//! monitor.check(x, r)           -> the run ends if the vehicle is lost
 //! ```
 //!
 //! The plant is RK4 at the scenario's plant step, the controller runs at the control
@@ -15,12 +16,13 @@
 
 use super::log::{SimLog, SimResult};
 use super::metrics::Metrics;
+use super::monitor::{Loss, Monitor};
 use super::scenario::Scenario;
 use super::sensors::Sensors;
 use crate::control::{Controller, Observation};
 use crate::error::CtrlError;
 use nalgebra::Vector3;
-use quad_dyn::{rk4_step, Quadrotor, Reference};
+use quad_dyn::{rk4_step, Input, Quadrotor, Reference, RotorLag};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
@@ -103,16 +105,23 @@ pub fn simulate_with<C: Controller + ?Sized>(
     )?;
 
     let mut x = scenario.x0;
-    let mut u_applied = model.hover_input();
+    let mut rotors = RotorLag::new(scenario.motor_tau)?;
+    let mut monitor = Monitor::new(scenario.monitor, scenario.control_rate);
+    let mut u_last = model.hover_input();
     let mut controller_errors = 0u64;
-    let mut diverged = false;
+    let mut lost = None;
     for k in 0..n {
         cancel.check()?;
-        let t = k as f64 * tc;
+        let t = scenario.t0 + k as f64 * tc;
+        let r = scenario.reference.sample(t);
+        if let Some(reason) = monitor.check(&x, &r) {
+            lost = Some(Loss { t, reason });
+            break;
+        }
         let obs = Observation {
             state: x,
             measurement: sensors.measure(&x),
-            last_input: u_applied,
+            last_input: u_last,
         };
         let start = Instant::now();
         let result = ctrl.step(t, &obs);
@@ -121,40 +130,53 @@ pub fn simulate_with<C: Controller + ?Sized>(
             Ok(u) => u,
             Err(_) => {
                 controller_errors += 1;
-                u_applied
+                u_last
             }
         };
         let (u_sat, clamped) = scenario.limits.saturate(&p, &u_cmd);
-        u_applied = u_sat;
         // "in saturation": clamped here, or already at a limit (clamped by the controller)
-        let at_limit = u_applied
+        let at_limit = u_sat
             .iter()
             .any(|f| (f - lo).abs() <= 1e-9 * hi || (f - hi).abs() <= 1e-9 * hi);
 
-        log.t.push(t);
-        log.x.push(x);
-        log.x_ref.push(scenario.reference.sample(t).state());
-        log.u.push(u_applied);
-        log.rpm.push(u_applied.map(|f| p.rotor_rpm(f)));
-        log.wind.push(disturbance.mean_force(t));
-        if let Some(w) = log.wind_est.as_mut() {
-            w.push(ctrl.wind_estimate().unwrap_or_else(Vector3::zeros));
-        }
-        log.saturated.push(clamped || at_limit);
-        log.compute_time.push(elapsed);
-
+        let mut produced = Input::zeros();
         for i in 0..substeps {
             if i % CANCEL_CHECK_SUBSTEPS == CANCEL_CHECK_SUBSTEPS - 1 {
                 cancel.check()?;
             }
             let ti = t + i as f64 * h;
             let f = disturbance.step_force(ti);
-            x = rk4_step(&model, &x, &u_applied, &f, h);
+            let thrust = rotors.step(&u_sat, h);
+            produced += thrust;
+            x = rk4_step(&model, &x, &thrust, &f, h);
         }
-        if !x.iter().all(|v| v.is_finite()) || x.fixed_rows::<3>(0).norm() > 1e4 {
-            diverged = true;
-            break;
+        // mean thrust over the period (exactly u_sat without lag)
+        let u_mean = if scenario.motor_tau == 0.0 {
+            u_sat
+        } else {
+            produced / substeps as f64
+        };
+        u_last = u_mean;
+
+        log.t.push(t);
+        log.x.push(obs.state);
+        log.x_ref.push(r.state());
+        log.u.push(u_mean);
+        log.u_cmd.push(u_sat);
+        log.rpm.push(u_mean.map(|f| p.rotor_rpm(f)));
+        log.wind.push(disturbance.mean_force(t));
+        if let Some(w) = log.wind_est.as_mut() {
+            w.push(ctrl.wind_estimate().unwrap_or_else(Vector3::zeros));
         }
+        log.saturated.push(clamped || at_limit);
+        log.compute_time.push(elapsed);
+    }
+    if lost.is_none() {
+        // the state after the last period
+        let t = scenario.t0 + n as f64 * tc;
+        lost = monitor
+            .check(&x, &scenario.reference.sample(t))
+            .map(|reason| Loss { t, reason });
     }
     let metrics = Metrics::from_log(&log, &p, scenario);
     Ok(SimResult {
@@ -162,6 +184,7 @@ pub fn simulate_with<C: Controller + ?Sized>(
         metrics,
         controller_errors,
         fallbacks: ctrl.fallback_count(),
-        diverged,
+        diverged: lost.is_some(),
+        lost,
     })
 }

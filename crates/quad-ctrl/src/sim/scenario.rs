@@ -11,12 +11,16 @@
 //! | seed | 0 (sensor noise, random wind, force noise) |
 //! | sensor noise sigma | position 0.02 m, velocity 0.05 m/s, angles 0.005 rad, Euler rates 0.02 rad/s |
 //! | vertical-speed requirement | `|vz| <= 1.5` m/s (report eq. 4.27): the MPC's bound by default, and what the metrics judge |
+//! | start time | 0 s (the reference and the gust start at `t0`) |
+//! | rotor lag | none (`motor_tau = 0`, the report's model) |
+//! | supervision | on ([`super::monitor`]: the run ends when the vehicle is lost) |
 //! | actuator limits | rotor speed 0.25x..1.75x hover (thrust 0.0625x..3.0625x hover), report eq. 4.29 |
 //! | parameters | report Table 3.1 |
 //!
 //! LQR, MPC and NDI use the true state, as in the report; ANDI sees only the noisy
 //! measurements ([`crate::Observation`]).
 
+use super::monitor::MonitorSettings;
 use crate::error::CtrlError;
 use crate::estimation::SensorNoise;
 use nalgebra::Vector3;
@@ -121,6 +125,15 @@ pub struct Scenario {
     /// The MPC built for this scenario bounds vz by it ([`crate::factory`]), and
     /// [`super::Metrics::vz_violation`] is measured against it.
     pub vz_limit: f64,
+    /// Start time (s): the run covers `[t0, t0 + duration)` of the reference and the
+    /// wind, so a start can meet the gust at any phase and the figure-8 anywhere on its
+    /// path. Default 0. Finite and >= 0.
+    pub t0: f64,
+    /// First-order rotor lag `tau f' = f_cmd - f` (s), 0 for none (the report's model).
+    /// Default 0. Finite and >= 0; the rotors start at the first command.
+    pub motor_tau: f64,
+    /// Supervision thresholds. Default: [`MonitorSettings::default`].
+    pub monitor: MonitorSettings,
 }
 
 impl Default for Scenario {
@@ -144,6 +157,9 @@ impl Scenario {
             control_rate: 50.0,
             seed: 0,
             vz_limit: 1.5,
+            t0: 0.0,
+            motor_tau: 0.0,
+            monitor: MonitorSettings::default(),
         }
     }
 
@@ -189,6 +205,15 @@ impl Scenario {
         pos("plant_dt", self.plant_dt)?;
         pos("control_rate", self.control_rate)?;
         pos("vz_limit", self.vz_limit)?;
+        for (name, v) in [("t0", self.t0), ("motor_tau", self.motor_tau)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(CtrlError::InvalidSetting {
+                    name,
+                    reason: "must be finite and >= 0 (s)",
+                });
+            }
+        }
+        self.monitor.validate()?;
         if !self.x0.iter().all(|v| v.is_finite()) {
             return Err(CtrlError::InvalidSetting {
                 name: "x0",

@@ -143,7 +143,10 @@ class SimResult:
         """(n, 12) reference state (position, velocity, yaw)."""
     @property
     def u(self) -> _F64:
-        """(n, 4) applied rotor thrusts (N)."""
+        """(n, 4) rotor thrusts produced over each period (N), u_cmd through the rotor lag."""
+    @property
+    def u_cmd(self) -> _F64:
+        """(n, 4) rotor thrusts commanded after the actuator limits (N)."""
     @property
     def rpm(self) -> _F64:
         """(n, 4) rotor speeds (rpm)."""
@@ -166,6 +169,9 @@ class SimResult:
     def metrics(self) -> Dict[str, Any]: ...
     @property
     def diverged(self) -> bool: ...
+    @property
+    def lost(self) -> Optional[Tuple[str, float]]:
+        """(reason, t): why and when the supervision ended the run, or None."""
     def to_dict(self) -> Dict[str, Any]: ...
     def save_npz(self, path: Union[str, "PathLike[str]"]) -> None: ...
     def save_csv(self, path: Union[str, "PathLike[str]"]) -> None: ...
@@ -213,6 +219,8 @@ def simulate(
     """Closed-loop run of `controller` on scenario S1 or a variant, GIL released.
 
     Scenario options: params, controller_params (Params), x0 (12,), plant_dt (s),
+    t0 (s, start time of the reference and wind), motor_tau (s, rotor lag),
+    monitor (bool: the supervision that ends a run when the vehicle is lost, default on),
     reference ("figure8" or a hover point (3,)), sensor_noise (None/bool/dict),
     noise_sigma (N), band_rms (3,) N, band_cutoff (Hz). Others go to the controller.
     """

@@ -53,8 +53,8 @@ pub fn solve_on_active_set(qp: &QpData<'_>, active: &[usize]) -> Result<ExactSol
         for i in 0..NU {
             free.push(l.u(k) + i);
         }
-        if l.soft() {
-            free.push(l.sigma(k + 1));
+        for j in 0..l.rows.soft_count() {
+            free.push(l.slack(k + 1, j));
         }
     }
     let nf = free.len();

@@ -28,14 +28,22 @@
 
 pub mod exact;
 pub mod fast;
+mod frame;
 mod qp;
 mod settings;
 
+pub use frame::QpFrame;
 pub use qp::QpLayout;
-pub use settings::{MpcSettings, VzBound, MAX_HORIZON, REPORT_Q, REPORT_R};
+pub use settings::{
+    MpcSettings, RowKind, StateRow, StateRows, VzBound, MAX_HORIZON, MAX_STATE_ROWS, REPORT_Q,
+    REPORT_R,
+};
 
+use super::allocation::allocate;
+use super::attitude::realize_hover_moments;
 use super::controller::{Controller, Observation};
-use super::lqr::{Lqr, LqrDesign};
+use super::envelope::EnvelopeState;
+use super::lqr::{Lqr, LqrDesign, LqrForm, LqrSettings};
 use crate::error::{check_obs, CtrlError};
 use crate::estimation::{WindEstimator, WindUkf, WindUkfSettings};
 use clarabel::algebra::CscMatrix;
@@ -211,8 +219,8 @@ pub struct Mpc {
     plan_valid: bool,
     /// Control steps since `plan` was computed.
     plan_age: usize,
-    /// Reference position the last solved QP was written relative to (m).
-    plan_origin: Vector3<f64>,
+    /// The frame the last solved QP was written in.
+    plan_frame: QpFrame,
     last_status: MpcStatus,
     last_solver_status: SolverStatus,
     last_solve_time: f64,
@@ -230,6 +238,8 @@ pub struct Mpc {
     wind: Option<WindEstimator>,
     /// The last command returned (N), hover before the first step.
     last_cmd: Input,
+    /// Where the last state was with respect to `max_tilt` and the rate limit.
+    envelope: EnvelopeState,
 }
 
 impl std::fmt::Debug for Mpc {
@@ -296,20 +306,33 @@ impl Mpc {
             settings.horizon,
             u_lo - h,
             u_hi - h,
-            settings.vz_bound(),
+            &settings.state_rows(),
             settings.fast,
         )?;
         Ok(Self {
             settings,
             model,
-            lqr: Lqr::from_design(&model, reference, design, settings.limits),
+            lqr: Lqr::from_design(
+                &model,
+                reference,
+                design,
+                LqrSettings {
+                    q: settings.q,
+                    r: settings.r,
+                    dt: settings.dt,
+                    limits: settings.limits,
+                    form: LqrForm::Envelope,
+                    max_tilt: settings.max_tilt,
+                    ..LqrSettings::default()
+                },
+            ),
             u_lo,
             u_hi,
             qp,
             plan,
             plan_valid: false,
             plan_age: 0,
-            plan_origin: Vector3::zeros(),
+            plan_frame: QpFrame::default(),
             last_status: MpcStatus::NotRun,
             last_solver_status: SolverStatus::Unsolved,
             last_solve_time: 0.0,
@@ -322,15 +345,36 @@ impl Mpc {
             disturbance: Vector3::zeros(),
             wind,
             last_cmd: model.hover_input(),
+            envelope: EnvelopeState::NotRun,
         })
     }
 
     /// Compute the command for state `x` at time `t` (s). Same as [`Controller::step`]
     /// with `obs.state = x` (the MPC uses only the true state).
     pub fn control(&mut self, t: f64, x: &State) -> Result<Input, CtrlError> {
-        let u = self.solve_step(t, x)?;
+        let mut u = self.solve_step(t, x)?;
+        if self.settings.tilt_compensation || self.settings.exact_attitude {
+            u = self.realize(x, &u);
+        }
         self.last_cmd = u;
         Ok(u)
+    }
+
+    /// The applied move for the QP's move `u` at the state `x`: with
+    /// [`MpcSettings::exact_attitude`] its moments realized at the real attitude
+    /// ([`crate::control::attitude`]), with [`MpcSettings::tilt_compensation`] its
+    /// collective divided by `cos phi cos theta` (floored at `cos max_tilt`); allocated
+    /// with priority to the moments, within the rotor box.
+    fn realize(&self, x: &State, u: &Input) -> Input {
+        let mixer = self.model.mixer();
+        let mut w = mixer.wrench(u);
+        if self.settings.exact_attitude {
+            w = realize_hover_moments(&self.model, x, &w);
+        }
+        if self.settings.tilt_compensation {
+            w[0] /= (x[6].cos() * x[7].cos()).max(self.settings.max_tilt.cos());
+        }
+        allocate(self.model.params(), self.u_lo, self.u_hi, &w).0
     }
 
     /// One step of [`Mpc::control`] without the bookkeeping of the last command.
@@ -338,16 +382,14 @@ impl Mpc {
         check_obs("state", x.as_slice())?;
         check_obs("time", &[t])?;
         let start = Instant::now();
+        self.envelope = EnvelopeState::of(x, self.settings.max_tilt, self.settings.max_rate);
         // 1. The QP data of this step (reference preview in q, Ad x0 in b; the same
-        //    references, relative to the same origin, for the fast path).
-        let origin = self.write_qp(t, x);
+        //    references, in the same frame, for the fast path).
+        let mut x0 = State::zeros();
+        let frame = self.write_qp(t, x, &mut x0);
         // 2. The certified fast path: an unconstrained or active-set plan whose KKT
         //    conditions hold is the QP's optimum; otherwise Clarabel solves.
         if self.settings.fast_path {
-            let mut x0 = *x;
-            for i in 0..3 {
-                x0[i] -= origin[i];
-            }
             let outcome = self.fast.solve(&x0);
             self.last_fast_outcome = Some(outcome);
             match outcome {
@@ -355,7 +397,7 @@ impl Mpc {
                     self.paths.unconstrained += 1;
                     self.last_path = SolvePath::Unconstrained;
                     self.store_fast_plan();
-                    let u = self.accept_plan(origin);
+                    let u = self.accept_plan(frame);
                     self.last_solve_time = start.elapsed().as_secs_f64();
                     return Ok(u);
                 }
@@ -366,7 +408,7 @@ impl Mpc {
                     self.paths.admm += u64::from(admm_iterations > 0);
                     self.last_path = SolvePath::ActiveSet;
                     self.store_fast_plan();
-                    let u = self.accept_plan(origin);
+                    let u = self.accept_plan(frame);
                     self.last_solve_time = start.elapsed().as_secs_f64();
                     return Ok(u);
                 }
@@ -383,7 +425,7 @@ impl Mpc {
             if self.settings.fast_path {
                 self.hand_active_set_to_fast_path();
             }
-            self.accept_plan(origin)
+            self.accept_plan(frame)
         } else {
             match status {
                 SolverStatus::MaxIterations => self.counts.max_iterations += 1,
@@ -413,9 +455,13 @@ impl Mpc {
             self.plan[iu..iu + NU].copy_from_slice(us[k].as_slice());
             let ix = l.x(k + 1);
             self.plan[ix..ix + NX].copy_from_slice(xs[k + 1].as_slice());
-            if l.soft() {
-                let excess = (xs[k + 1][5].abs() - self.settings.vz_max).max(0.0);
-                self.plan[l.sigma(k + 1)] = self.settings.soft_penalty * excess;
+            let mut j = 0;
+            for row in l.rows.as_slice() {
+                if let Some(rho) = row.rho {
+                    let excess = (row.value(&xs[k + 1]).abs() - row.bound).max(0.0);
+                    self.plan[l.slack(k + 1, j)] = rho * excess;
+                    j += 1;
+                }
             }
         }
     }
@@ -442,9 +488,9 @@ impl Mpc {
             let (r, relaxed) = if !l.has_vz() {
                 (usize::MAX, true)
             } else if l.soft() {
-                (l.vz_row + 3 * (k - 1), xv[l.sigma(k)] > sigma_min)
+                (l.state_row(k, 0), xv[l.sigma(k)] > sigma_min)
             } else {
-                (l.vz_row + 2 * (k - 1), false)
+                (l.state_row(k, 0), false)
             };
             let up = (!relaxed && active_row(r)).then_some(Constraint::Vz { k, upper: true });
             let lo = (!relaxed && active_row(r + 1)).then_some(Constraint::Vz { k, upper: false });
@@ -492,35 +538,54 @@ impl Mpc {
         self.last_path
     }
 
-    /// `self.plan` holds a new optimal primal vector written relative to `origin`:
-    /// make it the current plan and return its first move.
-    fn accept_plan(&mut self, origin: Vector3<f64>) -> Input {
+    /// `self.plan` holds a new optimal primal vector written in `frame`: make it the
+    /// current plan and return its first move.
+    fn accept_plan(&mut self, frame: QpFrame) -> Input {
         self.plan_valid = true;
         self.plan_age = 0;
-        self.plan_origin = origin;
+        self.plan_frame = frame;
         self.counts.solved += 1;
         self.last_status = MpcStatus::Solved;
         self.planned_move(0)
     }
 
-    /// Write `b[0..12] = Ad x_0` and the reference preview into `q`; returns the origin
-    /// (reference position at `t`, or zero when not relative).
-    fn write_qp(&mut self, t: f64, x: &State) -> Vector3<f64> {
+    /// The frame of this step's QP for the state `x` at `t` (s): origin at the
+    /// reference position (moved toward the vehicle by the governor), axes rotated to
+    /// the vehicle's heading.
+    fn frame(&self, t: f64, x: &State) -> QpFrame {
+        let s = &self.settings;
+        let origin = if s.relative_to_reference {
+            let r = self.lqr.reference().sample(t).pos;
+            let d = x.fixed_rows::<3>(0) - r;
+            let n = d.norm();
+            if n > s.max_position_error {
+                // the governor: the QP sees the reference max_position_error away
+                r + d * (1.0 - s.max_position_error / n)
+            } else {
+                r
+            }
+        } else {
+            Vector3::zeros()
+        };
+        QpFrame {
+            origin,
+            heading: if s.heading_frame { x[8] } else { 0.0 },
+            rotate: s.heading_frame,
+        }
+    }
+
+    /// Write `b[0..12] = Ad x_0` and the reference preview into `q`, in the frame of this
+    /// step (returned); `x0` of the QP into `x0_out`.
+    fn write_qp(&mut self, t: f64, x: &State, x0_out: &mut State) -> QpFrame {
+        let frame = self.frame(t, x);
         let s = &self.settings;
         let l = self.qp.layout;
         let design = *self.lqr.design();
         let reference = *self.lqr.reference();
-        let origin = if s.relative_to_reference {
-            reference.sample(t).pos
-        } else {
-            Vector3::zeros()
-        };
-        let mut x0 = *x;
-        for i in 0..3 {
-            x0[i] -= origin[i];
-        }
+        let x0 = frame.state_in(x);
+        *x0_out = x0;
         // dynamics rows: x_1 - Bd du_0 = Ad x0 + c, x_{k+1} - Ad x_k - Bd du_k = c
-        let c = self.ed * self.disturbance;
+        let c = self.ed * frame.force_in(&self.disturbance);
         let ax0 = design.ad * x0 + c;
         self.qp.b[..NX].copy_from_slice(ax0.as_slice());
         for k in 1..l.horizon {
@@ -528,13 +593,11 @@ impl Mpc {
         }
         self.fast.set_drift(&c);
         for k in 1..=l.horizon {
-            let rk = reference.sample(t + k as f64 * s.dt);
-            let mut target = State::zeros();
-            for i in 0..3 {
-                target[i] = rk.pos[i] - origin[i];
-                target[3 + i] = rk.vel[i];
+            let mut target = frame.state_in(&reference.sample(t + k as f64 * s.dt).state());
+            if s.heading_frame {
+                // the yaw governor: the QP is asked for at most max_yaw_error of turn
+                target[8] = target[8].clamp(-s.max_yaw_error, s.max_yaw_error);
             }
-            target[8] = rk.yaw;
             self.fast.refs_mut()[k - 1] = target;
             let xi = l.x(k);
             if k < l.horizon {
@@ -548,7 +611,7 @@ impl Mpc {
                 }
             }
         }
-        origin
+        frame
     }
 
     /// Move `k` of the stored plan, in absolute thrust, projected onto the rotor box
@@ -582,6 +645,21 @@ impl Mpc {
     /// [`Mpc::control`]), so the move is.
     pub fn lqr_move(&self, t: f64, x: &State) -> Input {
         self.lqr.command(t, x).0
+    }
+
+    /// The QP of the last step with its frame: `x_QP = Rz(-heading)(x - origin)` in
+    /// position and velocity, yaw relative to the heading (see [`MpcSettings::heading_frame`]
+    /// and [`MpcSettings::max_position_error`]).
+    pub fn last_frame(&self) -> QpFrame {
+        self.plan_frame
+    }
+
+    /// The first move of the current plan (N), within the rotor box: what the QP (or the
+    /// fallback) chose, before the applied command realizes it at the real attitude
+    /// ([`MpcSettings::exact_attitude`], [`MpcSettings::tilt_compensation`]). `None`
+    /// without a plan.
+    pub fn qp_move(&self) -> Option<Input> {
+        self.plan_valid.then(|| self.planned_move(self.plan_age))
     }
 
     /// The last command returned (N); the hover thrusts before the first step.
@@ -670,11 +748,10 @@ impl Mpc {
             return None;
         }
         let i0 = self.qp.layout.x(k);
-        let mut x = State::from_column_slice(&self.plan[i0..i0 + NX]);
-        for i in 0..3 {
-            x[i] += self.plan_origin[i];
-        }
-        Some(x)
+        Some(
+            self.plan_frame
+                .state_out(&State::from_column_slice(&self.plan[i0..i0 + NX])),
+        )
     }
 
     /// Planned input `u_k`, `k = 0..N-1`, of the current plan (N, not projected).
@@ -727,11 +804,16 @@ impl Controller for Mpc {
             w.reset();
         }
         self.last_cmd = self.lqr.design().u_hover;
+        self.envelope = EnvelopeState::NotRun;
         self.fast
             .set_active_set(core::iter::empty(), core::iter::empty());
     }
 
     fn fallback_count(&self) -> u64 {
         self.counts.fallbacks()
+    }
+
+    fn envelope(&self) -> EnvelopeState {
+        self.envelope
     }
 }

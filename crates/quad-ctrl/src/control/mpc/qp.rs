@@ -1,19 +1,21 @@
 //! The sparse MPC quadratic program and its Clarabel solver, built once.
 //!
 //! Variables, stage by stage (`k = 0..N-1`):
-//! `[du_k (4), x_{k+1} (12), sigma_{k+1} (1, soft vz only)]`, with `du = u - u_hover`
-//! and `x` the state relative to the current reference position (or absolute).
+//! `[du_k (4), x_{k+1} (12), sigma_{k+1, j} (one per soft state row j)]`, with
+//! `du = u - u_hover` and `x` the state relative to the current reference position (or
+//! absolute).
 //!
 //! Constraints, Clarabel form `A z + s = b`:
 //! * zero cone, `12 N` rows: `x_{k+1} - Ad x_k - Bd du_k = 0` (`x_0` moved into `b`);
 //! * nonnegative cone, `8 N` rows: `du_k <= u_max - u_h`, `-du_k <= u_h - u_min`;
-//! * nonnegative cone, vz rows for `k = 1..N`: soft `vz_k - sigma_k <= vz_max`,
-//!   `-vz_k - sigma_k <= vz_max`, `-sigma_k <= 0` (3 rows), or hard (2 rows, no slack).
+//! * nonnegative cone, the state rows ([`super::StateRow`]: vz, tilt) of each predicted
+//!   step `k = 1..N`, stage by stage, row by row: soft `c' x_k - sigma_k <= b`,
+//!   `-c' x_k - sigma_k <= b`, `-sigma_k <= 0` (3 rows), or hard (2 rows, no slack).
 //!
-//! The slack is stored scaled by the penalty, `w_k = soft_penalty * sigma_k` (cost units),
-//! so its linear cost is 1 and the constraint coefficient `-1 / soft_penalty`: the same QP,
-//! but `|q|` is no longer dominated by the penalty, and Clarabel's termination tests, which
-//! are relative to `|q|`, stay tight on the inputs (measured, docs/mpc.md).
+//! A slack is stored scaled by its penalty, `w_k = rho * sigma_k` (cost units), so its
+//! linear cost is 1 and the constraint coefficient `-1 / rho`: the same QP, but `|q|` is
+//! no longer dominated by the penalty, and Clarabel's termination tests, which are
+//! relative to `|q|`, stay tight on the inputs (measured, docs/mpc.md).
 //!
 //! Only `q` (reference preview) and the dynamics rows of `b` (`Ad x_0` in the first 12,
 //! plus the drift `Ed d` of the offset-free option in every stage) change from step to
@@ -24,16 +26,18 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use quad_dyn::{MatA, MatB, NU, NX};
 
-use super::settings::{MpcSettings, VzBound};
+use super::settings::{MpcSettings, StateRows, VzBound};
 
 /// Where each variable block sits in the QP vector, and the row blocks of `A`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QpLayout {
     /// Horizon `N`.
     pub horizon: usize,
-    /// Variables per stage: 16, or 17 with the soft vz slack.
+    /// Variables per stage: 16, plus one per soft state row.
     pub stage: usize,
-    /// The vertical-speed bound (none, hard, or soft with one slack per predicted step).
+    /// The state bounds, in order.
+    pub rows: StateRows,
+    /// The vertical-speed bound among them (none, hard or soft).
     pub vz: VzBound,
     /// Number of variables.
     pub n: usize,
@@ -41,8 +45,10 @@ pub struct QpLayout {
     pub n_eq: usize,
     /// First rotor-bound row (`8 N` rows follow: `+du_i`, `-du_i` per input).
     pub rotor_row: usize,
-    /// First vz row (3 rows per step when soft, 2 when hard, none without state constraints).
+    /// First state-bound row (`rows_per_stage` rows per predicted step follow).
     pub vz_row: usize,
+    /// Constraint rows of the state bounds per predicted step (3 per soft row, 2 per hard).
+    pub rows_per_stage: usize,
     /// Total number of rows `m`.
     pub m: usize,
 }
@@ -51,25 +57,27 @@ impl QpLayout {
     /// Layout for the given settings.
     pub fn new(s: &MpcSettings) -> Self {
         let n_steps = s.horizon;
-        let vz = s.vz_bound();
-        let stage = NU + NX + usize::from(vz.is_soft());
-        let vz_rows = match vz {
-            VzBound::None => 0,
-            VzBound::Hard { .. } => 2,
-            VzBound::Soft { .. } => 3,
-        };
+        let rows = s.state_rows();
+        let stage = NU + NX + rows.soft_count();
+        let rows_per_stage = rows
+            .as_slice()
+            .iter()
+            .map(|r| if r.is_soft() { 3 } else { 2 })
+            .sum::<usize>();
         let n_eq = NX * n_steps;
         let rotor_row = n_eq;
         let vz_row = rotor_row + 2 * NU * n_steps;
         Self {
             horizon: n_steps,
             stage,
-            vz,
+            rows,
+            vz: rows.vz_bound(),
             n: stage * n_steps,
             n_eq,
             rotor_row,
             vz_row,
-            m: vz_row + vz_rows * n_steps,
+            rows_per_stage,
+            m: vz_row + rows_per_stage * n_steps,
         }
     }
 
@@ -85,10 +93,44 @@ impl QpLayout {
         (k - 1) * self.stage + NU
     }
 
-    /// Index of the scaled slack `w_k = soft_penalty * sigma_k`, `k = 1..N` (soft vz only).
+    /// Index of the scaled slack `w = rho * sigma` of the `j`-th soft row (counting soft
+    /// rows only) at predicted step `k = 1..N`.
+    #[inline]
+    pub fn slack(&self, k: usize, j: usize) -> usize {
+        (k - 1) * self.stage + NU + NX + j
+    }
+
+    /// Index of the scaled vz slack `w_k = soft_penalty * sigma_k`, `k = 1..N` (soft vz
+    /// only; vz is the first state row).
     #[inline]
     pub fn sigma(&self, k: usize) -> usize {
-        (k - 1) * self.stage + NU + NX
+        self.slack(k, 0)
+    }
+
+    /// First QP row of state row `j` at predicted step `k = 1..N` (its `+` row; then
+    /// its `-` row, and for a soft row the slack-sign row).
+    pub fn state_row(&self, k: usize, j: usize) -> usize {
+        let before: usize = self.rows.as_slice()[..j]
+            .iter()
+            .map(|r| if r.is_soft() { 3 } else { 2 })
+            .sum();
+        self.vz_row + self.rows_per_stage * (k - 1) + before
+    }
+
+    /// Whether QP row `r` is the slack-sign row `-sigma <= 0` of a soft state row.
+    pub fn is_slack_sign_row(&self, r: usize) -> bool {
+        if r < self.vz_row || r >= self.m {
+            return false;
+        }
+        let mut off = (r - self.vz_row) % self.rows_per_stage.max(1);
+        for row in self.rows.as_slice() {
+            let len = if row.is_soft() { 3 } else { 2 };
+            if off < len {
+                return row.is_soft() && off == 2;
+            }
+            off -= len;
+        }
+        false
     }
 
     /// Whether there is a vz bound at all.
@@ -204,34 +246,32 @@ impl ClarabelQp {
                 push(&mut at, r + 1, l.u(k) + i, -1.0);
                 b[r + 1] = -du_lo;
             }
-            if l.has_vz() {
-                let vz = l.x(k + 1) + 5;
-                if l.soft() {
-                    let r = l.vz_row + 3 * k;
-                    let sg = l.sigma(k + 1);
-                    let c = 1.0 / s.soft_penalty;
-                    push(&mut at, r, vz, 1.0);
+            let mut soft_j = 0;
+            for (j, row) in l.rows.as_slice().iter().enumerate() {
+                let r = l.state_row(k + 1, j);
+                let xk = l.x(k + 1);
+                for i in 0..NX {
+                    push(&mut at, r, xk + i, row.c[i]);
+                    push(&mut at, r + 1, xk + i, -row.c[i]);
+                }
+                b[r] = row.bound;
+                b[r + 1] = row.bound;
+                if let Some(rho) = row.rho {
+                    let sg = l.slack(k + 1, soft_j);
+                    soft_j += 1;
+                    let c = 1.0 / rho;
                     push(&mut at, r, sg, -c);
-                    b[r] = s.vz_max;
-                    push(&mut at, r + 1, vz, -1.0);
                     push(&mut at, r + 1, sg, -c);
-                    b[r + 1] = s.vz_max;
                     push(&mut at, r + 2, sg, -1.0);
                     b[r + 2] = 0.0;
-                } else {
-                    let r = l.vz_row + 2 * k;
-                    push(&mut at, r, vz, 1.0);
-                    b[r] = s.vz_max;
-                    push(&mut at, r + 1, vz, -1.0);
-                    b[r + 1] = s.vz_max;
                 }
             }
         }
         let a = CscMatrix::new_from_triplets(l.m, l.n, at.0, at.1, at.2);
         let mut q = vec![0.0; l.n];
-        if l.soft() {
-            for k in 1..=n_steps {
-                q[l.sigma(k)] = 1.0;
+        for k in 1..=n_steps {
+            for j in 0..l.rows.soft_count() {
+                q[l.slack(k, j)] = 1.0;
             }
         }
         let cones = [

@@ -1,10 +1,13 @@
 //! Settings of the MPC: horizon, weights, constraints and QP-solver options.
 
 use super::fast::FastSettings;
+use crate::control::envelope::{
+    validate_max_rate, validate_max_tilt, DEFAULT_MAX_RATE, DEFAULT_MAX_TILT,
+};
 use crate::control::lqr::validate_lq;
 pub use crate::control::lqr::{REPORT_Q, REPORT_R};
 use crate::error::CtrlError;
-use quad_dyn::{RotorLimits, NU, NX};
+use quad_dyn::{RotorLimits, State, NU, NX};
 
 /// The vertical-speed constraint of the QP, as the QP, its layout and the fast path
 /// see it: the one typed form of the settings' `state_constraints`, `vz_soft`, `vz_max`
@@ -45,6 +48,147 @@ impl VzBound {
     /// Whether the bound is soft.
     pub fn is_soft(&self) -> bool {
         matches!(self, Self::Soft { .. })
+    }
+}
+
+/// Which state bound a [`StateRow`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum RowKind {
+    /// `|vz| <= vz_max` (report eq. 4.27).
+    Vz,
+    /// A facet of the tilt octagon, `|a phi + b theta| <= a T` with `(a, b) = (d, T - d)`
+    /// ([`MpcSettings::tilt_constraints`]).
+    TiltRollFacet,
+    /// `|a phi - b theta| <= a T`, `(a, b) = (d, T - d)`.
+    TiltRollFacetMirrored,
+    /// `|b phi + a theta| <= a T`.
+    TiltPitchFacet,
+    /// `|b phi - a theta| <= a T`.
+    TiltPitchFacetMirrored,
+    /// `|phidot| <= max_rate`.
+    RollRate,
+    /// `|thetadot| <= max_rate`.
+    PitchRate,
+}
+
+/// A two-sided bound on a linear function of the predicted state at every predicted
+/// step `k = 1..N`: `|c' x_k| <= bound`, hard, or soft with the exact-penalty slack
+/// `|c' x_k| <= bound + sigma_k`, `sigma_k >= 0`, cost `rho sigma_k`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateRow {
+    /// Which bound.
+    pub kind: RowKind,
+    /// The functional `c` (state layout).
+    pub c: State,
+    /// The bound (units of `c' x`: m/s for vz, rad for tilt).
+    pub bound: f64,
+    /// `Some(rho)`: soft with penalty `rho` per unit of violation; `None`: hard.
+    pub rho: Option<f64>,
+}
+
+impl StateRow {
+    /// A row on `c' x`.
+    pub fn new(kind: RowKind, c: State, bound: f64, rho: Option<f64>) -> Self {
+        Self {
+            kind,
+            c,
+            bound,
+            rho,
+        }
+    }
+
+    /// A row on the single state component `index`.
+    pub fn axis(kind: RowKind, index: usize, bound: f64, rho: Option<f64>) -> Self {
+        let mut c = State::zeros();
+        c[index] = 1.0;
+        Self::new(kind, c, bound, rho)
+    }
+
+    /// `c' x`.
+    #[inline]
+    pub fn value(&self, x: &State) -> f64 {
+        self.c.dot(x)
+    }
+
+    /// Whether the row is soft.
+    pub fn is_soft(&self) -> bool {
+        self.rho.is_some()
+    }
+}
+
+/// Largest number of [`StateRow`]s (vz, the four tilt rows, the two rate rows).
+pub const MAX_STATE_ROWS: usize = 7;
+
+/// The state bounds of the QP, in order (a small fixed-capacity list, `Copy`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateRows {
+    rows: [StateRow; MAX_STATE_ROWS],
+    len: usize,
+}
+
+impl Default for StateRows {
+    fn default() -> Self {
+        Self {
+            rows: [StateRow::axis(RowKind::Vz, 5, 1.0, None); MAX_STATE_ROWS],
+            len: 0,
+        }
+    }
+}
+
+impl StateRows {
+    pub(crate) fn push(&mut self, r: StateRow) {
+        // capacity is the number of kinds; settings push each kind at most once
+        if self.len < MAX_STATE_ROWS {
+            self.rows[self.len] = r;
+            self.len += 1;
+        }
+    }
+
+    /// The rows of a vz bound alone (no tilt or rate rows).
+    pub fn from_vz(vz: VzBound) -> Self {
+        let mut rows = Self::default();
+        match vz {
+            VzBound::None => {}
+            VzBound::Hard { vz_max } => rows.push(StateRow::axis(RowKind::Vz, 5, vz_max, None)),
+            VzBound::Soft { vz_max, rho } => {
+                rows.push(StateRow::axis(RowKind::Vz, 5, vz_max, Some(rho)))
+            }
+        }
+        rows
+    }
+
+    /// The rows.
+    pub fn as_slice(&self) -> &[StateRow] {
+        &self.rows[..self.len]
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether there is no row.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Number of soft rows (slacks per predicted step).
+    pub fn soft_count(&self) -> usize {
+        self.as_slice().iter().filter(|r| r.is_soft()).count()
+    }
+
+    /// The vz bound among them.
+    pub fn vz_bound(&self) -> VzBound {
+        match self.as_slice().iter().find(|r| r.kind == RowKind::Vz) {
+            None => VzBound::None,
+            Some(r) => match r.rho {
+                None => VzBound::Hard { vz_max: r.bound },
+                Some(rho) => VzBound::Soft {
+                    vz_max: r.bound,
+                    rho,
+                },
+            },
+        }
     }
 }
 
@@ -105,6 +249,50 @@ pub struct MpcSettings {
     pub fast_path: bool,
     /// Fast-path settings (active-set size, corrections, KKT tolerances).
     pub fast: FastSettings,
+    /// Soft tilt bounds over the horizon (exact penalty [`MpcSettings::envelope_penalty`]
+    /// per rad), in both configurations of `state_constraints`: the tilt cone
+    /// `acos(cos phi cos theta) <= T = max_tilt` in the (phi, theta) plane, linearized as
+    /// the octagon inscribed in it, with vertices on the cone at the axes `(+-T, 0)`,
+    /// `(0, +-T)` and the diagonals `(+-d, +-d)`, `cos^2 d = cos T` (the set is convex, so
+    /// the octagon lies inside it). Its eight facets are the four two-sided rows
+    /// `|d phi +- (T - d) theta| <= d T`, `|(T - d) phi +- d theta| <= d T`. Default true;
+    /// false gives the report's QPs (Tables 4.1 and 4.2).
+    pub tilt_constraints: bool,
+    /// Tilt limit (rad), in `(0, 1.24]`. Default [`DEFAULT_MAX_TILT`] = 1.15
+    /// ([`crate::control::envelope`]).
+    pub max_tilt: f64,
+    /// Soft bounds `|phidot|, |thetadot| <= max_rate` over the horizon (exact penalty
+    /// [`MpcSettings::envelope_penalty`] per rad/s). Default true.
+    pub rate_constraints: bool,
+    /// Roll and pitch rate limit (rad/s), finite and > 0. Default [`DEFAULT_MAX_RATE`] = 8.
+    pub max_rate: f64,
+    /// Exact-penalty weight of the tilt and rate bounds (cost units per rad or rad/s of
+    /// violation, per predicted step). Default 1e6: with the report's weights and position
+    /// errors of a few metres the multipliers of the hard bounds reach the order of 1e5,
+    /// and a smaller penalty lets the plan lean past the limit (measured, docs/mpc.md).
+    pub envelope_penalty: f64,
+    /// Write the horizontal states and the reference preview in the current heading
+    /// frame and wrap the yaw error ([`crate::control::heading`]): the yaw-0 hover model
+    /// is then exact at any heading. Default true.
+    pub heading_frame: bool,
+    /// Largest position error the QP sees (m): a larger offset from the reference is
+    /// closed by a reference moved to within this distance of the vehicle (a reference
+    /// governor), so the hover-linear prediction is not asked for a manoeuvre it cannot
+    /// describe. Infinity turns it off. Default 3 (docs/mpc.md).
+    pub max_position_error: f64,
+    /// Realize the moments of the applied move at the real attitude: the Euler
+    /// accelerations they ask for in the hover model are given exactly
+    /// ([`crate::control::attitude`]); the QP itself is unchanged. Default true.
+    pub exact_attitude: bool,
+    /// Largest yaw error the QP sees in the heading frame (rad): a larger heading error
+    /// is closed by a reference yaw this far from the current heading, so the
+    /// prediction, written in a frame fixed at the current heading, is not asked for a
+    /// large turn. Default 0.5 (docs/mpc.md).
+    pub max_yaw_error: f64,
+    /// Divide the collective thrust of the applied move by `cos phi cos theta` (floored at
+    /// `cos max_tilt`), so the vehicle does not sink when tilted; the QP itself is
+    /// unchanged. Default true.
+    pub tilt_compensation: bool,
     /// Offset-free MPC: predict with a constant external force `d` (N) held over the
     /// horizon, `x_{k+1} = Ad x_k + Bd du_k + Ed d`, `d` estimated at every
     /// [`Controller::step`](crate::Controller::step) by the wind UKF
@@ -135,6 +323,16 @@ impl Default for MpcSettings {
             fast_path: true,
             fast: FastSettings::default(),
             offset_free: false,
+            tilt_constraints: true,
+            max_tilt: DEFAULT_MAX_TILT,
+            rate_constraints: true,
+            max_rate: DEFAULT_MAX_RATE,
+            envelope_penalty: 1e6,
+            heading_frame: true,
+            max_position_error: 3.0,
+            tilt_compensation: true,
+            exact_attitude: true,
+            max_yaw_error: 0.5,
         }
     }
 }
@@ -161,10 +359,53 @@ impl MpcSettings {
         }
     }
 
+    /// The state bounds of the QP in their one typed form: the vz bound (if any) first,
+    /// then the four tilt rows and the two rate rows (if any).
+    pub fn state_rows(&self) -> StateRows {
+        let mut rows = StateRows::from_vz(self.vz_bound());
+        if self.tilt_constraints {
+            let rho = Some(self.envelope_penalty);
+            let t = self.max_tilt;
+            let d = self.max_tilt.cos().sqrt().acos();
+            let facet = |kind, cphi: f64, ctheta: f64| {
+                let mut c = State::zeros();
+                c[6] = cphi;
+                c[7] = ctheta;
+                StateRow::new(kind, c, d * t, rho)
+            };
+            rows.push(facet(RowKind::TiltRollFacet, d, t - d));
+            rows.push(facet(RowKind::TiltRollFacetMirrored, d, d - t));
+            rows.push(facet(RowKind::TiltPitchFacet, t - d, d));
+            rows.push(facet(RowKind::TiltPitchFacetMirrored, t - d, -d));
+        }
+        if self.rate_constraints {
+            let rho = Some(self.envelope_penalty);
+            rows.push(StateRow::axis(RowKind::RollRate, 9, self.max_rate, rho));
+            rows.push(StateRow::axis(RowKind::PitchRate, 10, self.max_rate, rho));
+        }
+        rows
+    }
+
     /// The report's control-constraints-only configuration (Table 4.1).
     pub fn control_only() -> Self {
         Self {
             state_constraints: false,
+            ..Self::default()
+        }
+    }
+
+    /// The report's QP: neither tilt bounds nor the envelope measures (heading frame,
+    /// governor, tilt compensation); `state_constraints` as given (Table 4.1: false,
+    /// Table 4.2: true).
+    pub fn report(state_constraints: bool) -> Self {
+        Self {
+            state_constraints,
+            tilt_constraints: false,
+            rate_constraints: false,
+            heading_frame: false,
+            max_position_error: f64::INFINITY,
+            tilt_compensation: false,
+            exact_attitude: false,
             ..Self::default()
         }
     }
@@ -195,6 +436,20 @@ impl MpcSettings {
         if self.max_iter == 0 {
             return Err(bad("max_iter", "must be >= 1"));
         }
+        validate_max_tilt(self.max_tilt)?;
+        validate_max_rate(self.max_rate)?;
+        if !(self.max_yaw_error > 0.0 && self.max_yaw_error <= core::f64::consts::PI) {
+            return Err(bad("max_yaw_error", "must be in (0, pi] rad"));
+        }
+        if !(self.envelope_penalty.is_finite() && self.envelope_penalty > 0.0) {
+            return Err(bad("envelope_penalty", "must be finite and > 0"));
+        }
+        if self.max_position_error.is_nan() || self.max_position_error <= 0.0 {
+            return Err(bad(
+                "max_position_error",
+                "must be > 0 (m; infinity turns the governor off)",
+            ));
+        }
         if self.time_limit.is_nan() || self.time_limit <= 0.0 {
             return Err(bad("time_limit", "must be > 0 (infinity for none)"));
         }
@@ -212,5 +467,58 @@ impl MpcSettings {
             return Err(bad("fast.admm_sigma", "must be finite and > 0"));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tilt octagon lies inside the cone `acos(cos phi cos theta) <= max_tilt` and
+    /// touches it at its eight vertices.
+    #[test]
+    fn tilt_octagon_is_inscribed_in_the_cone() {
+        let s = MpcSettings::default();
+        let rows = s.state_rows();
+        let tilt_rows: Vec<&StateRow> = rows
+            .as_slice()
+            .iter()
+            .filter(|r| r.c[6] != 0.0 || r.c[7] != 0.0)
+            .collect();
+        assert_eq!(tilt_rows.len(), 4);
+        let inside = |phi: f64, theta: f64| {
+            let mut x = State::zeros();
+            x[6] = phi;
+            x[7] = theta;
+            tilt_rows
+                .iter()
+                .all(|r| r.value(&x).abs() <= r.bound + 1e-12)
+        };
+        let t = s.max_tilt;
+        let mut touching = 0;
+        for i in 0..3600 {
+            let a: f64 = i as f64 * core::f64::consts::TAU / 3600.0;
+            // the largest radius along direction a that the octagon allows
+            let (c, sn) = (a.cos(), a.sin());
+            let mut lo = 0.0f64;
+            let mut hi = 2.0f64;
+            for _ in 0..60 {
+                let m = 0.5 * (lo + hi);
+                if inside(m * c, m * sn) {
+                    lo = m;
+                } else {
+                    hi = m;
+                }
+            }
+            let tilt: f64 = ((lo * c).cos() * (lo * sn).cos()).acos();
+            assert!(tilt <= t + 1e-9, "direction {a}: tilt {tilt}");
+            if (tilt - t).abs() < 1e-6 {
+                touching += 1;
+            }
+        }
+        assert!(
+            touching >= 8,
+            "touches the cone at its vertices: {touching}"
+        );
     }
 }

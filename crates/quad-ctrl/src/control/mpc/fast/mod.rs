@@ -40,6 +40,7 @@
 mod admm;
 
 pub use super::settings::VzBound;
+use super::settings::{RowKind, StateRow, StateRows};
 use crate::control::lqr::LqrDesign;
 use crate::error::CtrlError;
 use admm::Admm;
@@ -193,6 +194,9 @@ pub enum DeclineReason {
     Degenerate,
     /// Non-finite data.
     NonFinite,
+    /// A state bound this path does not hold as an active constraint (a tilt row) is
+    /// violated by its plan.
+    UnsupportedRow,
 }
 
 /// Cached Riccati factorization and workspaces for the MPC fast path.
@@ -211,6 +215,8 @@ pub struct FastMpc {
     du_lo: f64,
     du_hi: f64,
     vz: VzBound,
+    /// The state bounds other than vz (tilt): checked on every plan, never active here.
+    other_rows: StateRows,
     settings: FastSettings,
     /// Constant drift `c` of the prediction, `x_{k+1} = A x_k + B du_k + c` (the
     /// offset-free MPC's estimated force, mapped through the dynamics); zero by default.
@@ -260,9 +266,16 @@ impl FastMpc {
         horizon: usize,
         du_lo: f64,
         du_hi: f64,
-        vz: VzBound,
+        rows: &StateRows,
         settings: FastSettings,
     ) -> Result<Self, CtrlError> {
+        let vz = rows.vz_bound();
+        let mut other_rows = StateRows::default();
+        for r in rows.as_slice() {
+            if r.kind != RowKind::Vz {
+                other_rows.push(*r);
+            }
+        }
         if horizon == 0 {
             return Err(CtrlError::InvalidSetting {
                 name: "horizon",
@@ -334,6 +347,7 @@ impl FastMpc {
             du_lo,
             du_hi,
             vz,
+            other_rows,
             settings,
             drift: State::zeros(),
             refs: vec![State::zeros(); n],
@@ -856,6 +870,9 @@ impl FastMpc {
         self.s_lin.iter_mut().for_each(|s| *s = Input::zeros());
         self.pass(x0, false, self.horizon);
         if self.max_violation() <= self.settings.tol_primal {
+            if self.other_rows_violated() {
+                return FastOutcome::Declined(DeclineReason::UnsupportedRow);
+            }
             self.active.clear();
             self.relaxed.iter_mut().for_each(|r| *r = Side::None);
             self.last_lambda_min = 0.0;
@@ -981,6 +998,9 @@ impl FastMpc {
                 }
             }
             if !changed && violation <= self.settings.tol_primal {
+                if self.other_rows_violated() {
+                    return FastOutcome::Declined(DeclineReason::UnsupportedRow);
+                }
                 self.last_lambda_min = self.lambda[..m].iter().copied().fold(0.0, f64::min);
                 return FastOutcome::ActiveSet {
                     corrections: corr,
@@ -1000,6 +1020,17 @@ impl FastMpc {
             }
         }
         FastOutcome::Declined(DeclineReason::NoCertificate)
+    }
+
+    /// Whether the current plan violates a state bound other than vz (tilt) by more than
+    /// the primal tolerance: such a plan cannot be certified here.
+    fn other_rows_violated(&self) -> bool {
+        let tol = self.settings.tol_primal;
+        self.other_rows.as_slice().iter().any(|r: &StateRow| {
+            self.xs[1..]
+                .iter()
+                .any(|x| r.value(x).abs() > r.bound + tol)
+        })
     }
 
     /// Largest violation of the hard constraints (rotor bounds, and vz bounds unless

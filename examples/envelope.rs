@@ -1,0 +1,150 @@
+//! The flight-envelope study (`quad_ctrl::studies::envelope`) from the command line.
+//!
+//! ```text
+//! cargo run --release --example envelope -- --ctrl lqr --reference hover --starts 1000
+//! cargo run --release --example envelope -- --ctrl mpc --set horizon=200 --reference figure8
+//! ```
+//!
+//! Prints the recovery rate per kind of start, then every start that was not recovered.
+#![allow(clippy::print_stdout)]
+
+use clap::{Parser, ValueEnum};
+use quad_ctrl::factory::Options;
+use quad_ctrl::sim::Cancel;
+use quad_ctrl::studies::envelope::{envelope, EnvelopeSettings};
+use quad_dyn::AnyReference;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Ref {
+    Hover,
+    Figure8,
+}
+
+/// Fly seeded hard starts and report which ones each controller recovers from.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    /// Controller (lqr | ndi | andi | mpc | open_loop).
+    #[arg(long, default_value = "lqr")]
+    ctrl: String,
+    /// Reference: a hover point at (0, 0, 10) m or the report's figure-8.
+    #[arg(long, value_enum, default_value = "hover")]
+    reference: Ref,
+    /// Random starts.
+    #[arg(long, default_value_t = 1000)]
+    starts: usize,
+    /// Leave out the named corner starts.
+    #[arg(long)]
+    no_corners: bool,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Rotor lag of the plant (s).
+    #[arg(long, default_value_t = 0.0)]
+    motor_tau: f64,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    workers: Option<usize>,
+    /// Any controller option as key=value (repeatable), e.g. `--set horizon=200`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Print every start that was not recovered.
+    #[arg(long)]
+    failures: bool,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let mut options = Options::new();
+    for pair in &args.set {
+        if let Err(e) = options.insert_assignment(pair) {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    let mut s = EnvelopeSettings {
+        starts: args.starts,
+        corners: !args.no_corners,
+        seed: args.seed,
+        motor_tau: args.motor_tau,
+        options,
+        ..EnvelopeSettings::default()
+    };
+    if let Ref::Figure8 = args.reference {
+        s.reference = AnyReference::default();
+    }
+    let start = Instant::now();
+    let r = match envelope(&args.ctrl, &s, args.workers, &Cancel::never()) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let wall = start.elapsed().as_secs_f64();
+    println!(
+        "envelope: ctrl={} {} reference={:?} starts={} seed={} motor_tau={} ({:.1} s wall)",
+        args.ctrl,
+        args.set.join(" "),
+        args.reference,
+        r.outcomes.len(),
+        args.seed,
+        args.motor_tau,
+        wall
+    );
+    println!();
+    println!("| start kind | starts | excluded | recovered | rate |");
+    println!("|---|---|---|---|---|");
+    for k in r.summary() {
+        println!(
+            "| {} | {} | {} | {} | {:.1} % |",
+            k.kind.as_str(),
+            k.starts,
+            k.excluded,
+            k.recovered,
+            100.0 * k.rate()
+        );
+    }
+    println!(
+        "| all | {} | | | {:.1} % |",
+        r.outcomes.len(),
+        100.0 * r.rate()
+    );
+    let times: Vec<f64> = r.outcomes.iter().filter_map(|o| o.recovery_time).collect();
+    if !times.is_empty() {
+        let mut t = times.clone();
+        t.sort_by(f64::total_cmp);
+        println!(
+            "\nrecovery time: median {:.1} s, max {:.1} s; peak tilt max {:.2} rad, after 1 s {:.2} rad",
+            t[t.len() / 2],
+            t[t.len() - 1],
+            r.outcomes.iter().map(|o| o.peak_tilt).fold(0.0, f64::max),
+            r.outcomes.iter().map(|o| o.late_tilt).fold(0.0, f64::max)
+        );
+    }
+    let failed: Vec<_> = r
+        .outcomes
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| !o.recovered && !o.excluded)
+        .collect();
+    println!("not recovered: {}", failed.len());
+    if args.failures {
+        for (i, o) in failed {
+            let x = &o.start.x0;
+            println!(
+                "  #{i} {} t0={:.1} x0=[{:.2} {:.2} {:.2} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2}] {} peak tilt {:.2} late {:.2} final err {:.2}",
+                o.start.kind.as_str(),
+                o.start.t0,
+                x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10], x[11],
+                o.failure.map(|f| f.name()).unwrap_or_default(),
+                o.peak_tilt,
+                o.late_tilt,
+                o.final_error
+            );
+        }
+    }
+    ExitCode::SUCCESS
+}
