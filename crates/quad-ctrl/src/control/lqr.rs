@@ -113,7 +113,9 @@ pub struct LqrSettings {
     /// [`DEFAULT_MAX_TILT`] = 1.15 ([`crate::control::envelope`]).
     pub max_tilt: f64,
     /// Largest speed the envelope form asks for to close a position error, per axis
-    /// (m/s), finite and > 0. Default 2 (as NDI's).
+    /// (m/s), finite and > 0. Default 3: at 2 (NDI's value) a start far away in the gust
+    /// holds its position error against the gust instead of closing it (the form has no
+    /// integral action), measured on the envelope study (docs/controllers.md).
     pub max_correction_speed: f64,
     /// Largest roll / pitch rate the envelope form asks for (rad/s), finite and > 0.
     /// Default [`DEFAULT_MAX_RATE`] = 8.
@@ -132,7 +134,7 @@ impl Default for LqrSettings {
             limits: RotorLimits::default(),
             form: LqrForm::Envelope,
             max_tilt: DEFAULT_MAX_TILT,
-            max_correction_speed: 2.0,
+            max_correction_speed: 3.0,
             max_rate: DEFAULT_MAX_RATE,
             max_yaw_rate: DEFAULT_MAX_YAW_RATE,
         }
