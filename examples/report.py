@@ -67,11 +67,23 @@ class Run:
     cost: float  #: rough relative cost, for scheduling (longest first)
 
 
+#: The report's MPC QP (Tables 4.1, 4.2): no tilt or rate bounds, no envelope measures
+#: (heading frame, governors, realization at the real attitude; docs/envelope.md).
+REPORT_MPC = {
+    "tilt_constraints": False,
+    "rate_constraints": False,
+    "heading_frame": False,
+    "max_position_error": float("inf"),
+    "tilt_compensation": False,
+    "exact_attitude": False,
+}
+
+
 def runs(horizon: int) -> List[Run]:
-    """The report's five configurations."""
-    mpc = {"horizon": horizon}
+    """The report's five configurations (LQR and MPC in the report's forms)."""
+    mpc = {"horizon": horizon, **REPORT_MPC}
     return [
-        Run("lqr", "LQR (saturated)", "lqr", {}, "4.1 (LQR)", REPORT_LQR, 1.0),
+        Run("lqr", "LQR (saturated)", "lqr", {"form": "report"}, "4.1 (LQR)", REPORT_LQR, 1.0),
         Run("mpc_u", "MPC, control constraints", "mpc", {**mpc, "state_constraints": False},
             "4.1 (MPC)", (1.84855, 1.42350, 0.10685), 100.0),
         Run("mpc_ux", "MPC, control + state constraints", "mpc",
@@ -84,8 +96,8 @@ def runs(horizon: int) -> List[Run]:
 def bound_controllers(horizon: int) -> List[Tuple[str, Dict[str, Any], float]]:
     """(controller, options, cost) for the sweep; MPC as in the report's Fig. 4.10."""
     return [
-        ("lqr", {}, 0.5),
-        ("mpc", {"horizon": horizon, "state_constraints": True}, 50.0),
+        ("lqr", {"form": "report"}, 0.5),
+        ("mpc", {"horizon": horizon, "state_constraints": True, **REPORT_MPC}, 50.0),
         ("ndi", {}, 0.5),
         ("andi", {}, 2.0),
     ]
@@ -279,10 +291,55 @@ def _f(v: Any, fmt: str = "{:.5g}") -> str:
     return fmt.format(v)
 
 
+ENVELOPE_CONTROLLERS = ("lqr", "ndi", "andi", "mpc")
+ENVELOPE_REFERENCES = ("hover", "figure8")
+
+
+def envelope_rows(quadrs: Any, plot: Any, args: argparse.Namespace,
+                  out: pathlib.Path) -> Tuple[List[Dict[str, Any]], List[str]]:
+    """The flight-envelope study (beyond the report, docs/envelope.md) for each controller
+    with its default (envelope-safe) settings, on a hover point and on the figure-8."""
+    rows: List[Dict[str, Any]] = []
+    figures: List[str] = []
+    if args.envelope_starts == 0:
+        return rows, figures
+    if not hasattr(quadrs, "envelope"):
+        return [{"note": "quadrs.envelope is not in this build of quadrs"}], figures
+    for ctrl in ENVELOPE_CONTROLLERS:
+        opts = {"horizon": args.horizon} if ctrl == "mpc" else {}
+        for ref in ENVELOPE_REFERENCES:
+            try:
+                r = quadrs.envelope(ctrl, reference=ref, starts=args.envelope_starts,
+                                    seed=args.seed, workers=args.workers, **opts)
+            except Exception as e:  # reported, not fatal
+                rows.append({"controller": ctrl, "reference": ref,
+                             "note": f"failed: {type(e).__name__}: {e}"})
+                continue
+            times = [t for t in r.recovery_time if t is not None]
+            judged = int((~r.excluded).sum())
+            rows.append({
+                "controller": ctrl, "reference": ref, "starts": len(r),
+                "judged": judged, "recovered": int((r.recovered & ~r.excluded).sum()),
+                "rate": float(r.rate),
+                "median_recovery": float(np.median(times)) if times else None,
+                "max_recovery": float(np.max(times)) if times else None,
+                "peak_tilt": float(r.peak_tilt.max()), "late_tilt": float(r.late_tilt.max()),
+                "failures": sorted({f for f in r.failure if f is not None}),
+            })
+            name = f"envelope_{ctrl}_{ref}.png"
+            try:
+                plot.plot_envelope(r).savefig(out / name, dpi=args.dpi)
+                figures.append(name)
+            except ValueError as e:
+                rows[-1]["note"] = f"plot failed: {e}"
+    return rows, figures
+
+
 def write_markdown(path: pathlib.Path, args: argparse.Namespace, version: str,
                    run_list: Sequence[Run], outcomes: Dict[str, Outcome],
                    bounds: Dict[str, Outcome], extra_figures: Sequence[str],
-                   wall: float, cpu: float, load: float) -> None:
+                   wall: float, cpu: float, load: float,
+                   envelope: Sequence[Dict[str, Any]] = ()) -> None:
     L: List[str] = []
     L.append("# quadrs: the report's results on scenario S1\n")
     L.append(f"Command: `python examples/report.py --out {args.out} --duration {args.duration:g}"
@@ -379,6 +436,28 @@ def write_markdown(path: pathlib.Path, args: argparse.Namespace, version: str,
         elif o.note:
             L.append(f"- {c}: {o.note}")
 
+    if envelope:
+        L.append("\n## Flight envelope (beyond the report, docs/envelope.md)\n")
+        L.append(f"`quadrs.envelope(controller, reference, starts={args.envelope_starts}, "
+                 f"seed={args.seed})` plus the named corner starts, default (envelope-safe) "
+                 "settings: recovered when the vehicle never flips, the supervision never "
+                 "ends the run, the last 5 s stay within 0.3 m of the nominal run and the "
+                 "tilt within max_tilt + 0.05 rad after the first second.\n")
+        L.append("| controller | reference | recovered / judged | rate | recovery time "
+                 "median / max (s) | peak tilt / after 1 s (rad) | failures |")
+        L.append("|---|---|---:|---:|---|---|---|")
+        for e in envelope:
+            if "starts" not in e:
+                L.append(f"| {e.get('controller', '')} | {e.get('reference', '')} | "
+                         f"| | | | {e['note']} |")
+                continue
+            rt = ("-" if e["median_recovery"] is None
+                  else f"{e['median_recovery']:.1f} / {e['max_recovery']:.1f}")
+            L.append(f"| {e['controller']} | {e['reference']} | {e['recovered']} / "
+                     f"{e['judged']} | {100 * e['rate']:.1f} % | {rt} | "
+                     f"{e['peak_tilt']:.2f} / {e['late_tilt']:.2f} | "
+                     f"{', '.join(e['failures']) or '-'} |")
+
     L.append("\n## Figures\n")
     for run in run_list:
         for name in outcomes[run.key].figures:
@@ -404,6 +483,9 @@ def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
     p.add_argument("--bound-points", type=int, default=8,
                    help="number of sigmas, log-spaced over [0.001, 0.05] N (default 8)")
     p.add_argument("--no-bound", action="store_true", help="skip the ultimate-bound sweep")
+    p.add_argument("--envelope-starts", type=int, default=50,
+                   help="random starts per controller and reference of the flight-envelope "
+                        "study (plus the named corners; 0 skips it; default 50)")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                    help="parallel runs (default: all cores)")
     p.add_argument("--dpi", type=int, default=100, help="PNG resolution (default 100)")
@@ -418,6 +500,8 @@ def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
         p.error(f"--horizon must be >= 1, got {a.horizon}")
     if a.workers < 1:
         p.error(f"--workers must be >= 1, got {a.workers}")
+    if a.envelope_starts < 0:
+        p.error(f"--envelope-starts must be >= 0, got {a.envelope_starts}")
     if a.dpi < 10:
         p.error(f"--dpi must be >= 10, got {a.dpi}")
     return a
@@ -519,10 +603,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         except ValueError as e:
             print(f"report.py: overlay bound plot failed: {e}", file=sys.stderr)
 
+    env_rows, env_figures = envelope_rows(quadrs, plot, args, out)
+    extra_figures.extend(env_figures)
     wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     version = getattr(quadrs, "__version__", "?")
     write_markdown(out / "results.md", args, version, run_list, outcomes, bounds,
-                   extra_figures, wall, cpu, load)
+                   extra_figures, wall, cpu, load, env_rows)
     js = {
         "quadrs_version": version,
         "args": vars(args),
@@ -534,6 +620,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                          "metrics": outcomes[r.key].result, "note": outcomes[r.key].note}
                  for r in run_list},
         "ultimate_bound": {c: {"result": o.result, "note": o.note} for c, o in bounds.items()},
+        "envelope": env_rows,
     }
     (out / "results.json").write_text(json.dumps(js, indent=1))
     md = (out / "results.md").read_text().splitlines()

@@ -64,10 +64,18 @@ def test_report_with_quadrs(tmp_path):
     quadrs = pytest.importorskip("quadrs")
     out = tmp_path / "rep"
     run_report(out, "--duration", "2", "--bound-duration", "6", "--bound-points", "2",
-               "--horizon", "10", "--dpi", "40")
+               "--horizon", "10", "--dpi", "40", "--envelope-starts", "1")
     md, js = check_tables(out)
     check_figures(out, js)
     assert "not comparable" in md  # 2 s runs
+    if hasattr(quadrs, "envelope"):
+        assert "## Flight envelope" in md
+        rows = js["envelope"]
+        assert len(rows) == 8 and all("starts" in r for r in rows), rows
+        for r in rows:
+            assert r["starts"] == 9 and r["rate"] == 1.0, r  # 1 random start + 8 corners
+            png = out / f"envelope_{r['controller']}_{r['reference']}.png"
+            assert png.stat().st_size > 1000
     names = quadrs.available_controllers() if hasattr(quadrs, "available_controllers") else []
     if "lqr" in names:
         assert js["runs"]["lqr"]["metrics"] is not None, js["runs"]["lqr"]["note"]
@@ -135,6 +143,7 @@ def test_report_skips_what_the_build_lacks(tmp_path, fake_env):
     assert "controller 'ndi' is not available" in md
     assert "controller 'mpc' is not available" in md
     assert "quadrs.ultimate_bound is not in this build" in md
+    assert "quadrs.envelope is not in this build" in md
     assert js["runs"]["andi"]["metrics"]["wind_est_rms"] == pytest.approx(0.1 * 3**0.5)
     assert not (out / "ndi_tracking.png").exists()
     assert "| LQR (saturated) | 4.1 (LQR) |" in p.stdout  # the MSE table is printed too
@@ -154,6 +163,7 @@ def test_report_bad_arguments(tmp_path, fake_env):
         (["--bound-duration", "5"], "--bound-duration must be > 5"),
         (["--horizon", "0"], "--horizon must be >= 1"),
         (["--workers", "0"], "--workers must be >= 1"),
+        (["--envelope-starts", "-1"], "--envelope-starts must be >= 0"),
     ):
         p = run_report(tmp_path / "bad", *args, env=fake_env, check=False)
         assert p.returncode != 0 and msg in p.stderr, (args, p.stderr)

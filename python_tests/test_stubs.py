@@ -173,6 +173,8 @@ def test_setters_in_stub_are_writable_at_runtime():
             obj = quadrs.simulate("open_loop", duration=0.1)
         elif cname == "BoundResult":
             obj = quadrs.ultimate_bound("lqr", [0.01], duration=2.0, settle=1.0)
+        elif cname == "EnvelopeResult":
+            obj = quadrs.envelope("lqr", starts=1, corners=False, duration=6.0)
         elif cname == "Mpc":
             obj = cls(horizon=3)
         else:

@@ -46,7 +46,7 @@ pub use wind::{BandLimited, Disturbance, ForceNoise, WindProfile};
 pub mod prelude {
     pub use crate::{
         discrete_hover_model, discretize, linearize_hover, rk4_step, AnyReference, Disturbance,
-        DynError, Figure8, Hover, Input, Mixer, Params, Quadrotor, RefPoint, Reference,
+        DynError, Figure8, Hover, Input, Mixer, Params, Quadrotor, RefPoint, Reference, RotorLag,
         RotorLimits, State, StateExt, WindProfile, DEFAULT_PLANT_DT, NU, NX,
     };
     pub use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector4};

@@ -151,6 +151,13 @@ impl PyLqr {
     fn reset(&mut self) {
         self.inner.reset();
     }
+
+    /// Where the last state was with respect to the tilt and rate limits: "not_run",
+    /// "inside", "outside" (beyond a limit, being brought back), "lost".
+    #[getter]
+    fn envelope(&self) -> &'static str {
+        self.inner.envelope().as_str()
+    }
 }
 
 /// Nonlinear dynamic inversion (report ch. 5) on the true state.
@@ -195,6 +202,13 @@ impl PyNdi {
     /// Forget the integrators.
     fn reset(&mut self) {
         self.inner.reset();
+    }
+
+    /// Where the last state was with respect to the tilt and rate limits: "not_run",
+    /// "inside", "outside" (beyond a limit, being brought back), "lost".
+    #[getter]
+    fn envelope(&self) -> &'static str {
+        self.inner.envelope().as_str()
     }
 }
 
@@ -270,6 +284,13 @@ impl PyAndi {
     /// Forget the filter and the integrators.
     fn reset(&mut self) {
         self.inner.reset();
+    }
+
+    /// Where the last estimate was with respect to the tilt and rate limits: "not_run",
+    /// "inside", "outside" (beyond a limit, being brought back), "lost".
+    #[getter]
+    fn envelope(&self) -> &'static str {
+        self.inner.envelope().as_str()
     }
 }
 
@@ -450,6 +471,14 @@ impl PyMpc {
     /// Forget the plan and the counters.
     fn reset(&mut self) {
         self.inner.reset();
+    }
+
+    /// Where the last state was with respect to the tilt and rate limits, beside
+    /// `last_status` (which may say "solved" while the vehicle tumbles): "not_run",
+    /// "inside", "outside" (beyond a limit, being brought back), "lost".
+    #[getter]
+    fn envelope(&self) -> &'static str {
+        self.inner.envelope().as_str()
     }
 }
 

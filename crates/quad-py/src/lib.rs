@@ -9,6 +9,7 @@
 
 pub mod controllers;
 pub mod convert;
+pub mod envelope;
 pub mod errors;
 pub mod interrupt;
 pub mod model;
@@ -44,6 +45,8 @@ fn _quadrs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(studies::observability_rank, m)?)?;
     m.add_class::<studies::PyBoundResult>()?;
     m.add_function(wrap_pyfunction!(studies::ultimate_bound, m)?)?;
+    m.add_class::<envelope::PyEnvelopeResult>()?;
+    m.add_function(wrap_pyfunction!(envelope::envelope_py, m)?)?;
     Ok(())
 }
 

@@ -20,7 +20,8 @@
 //! * `mpc`: `horizon`, `state_constraints`, `vz_max`, `vz_soft`, `soft_penalty`, `q` (12),
 //!   `r` (4), `relative_to_reference`, `tol`, `max_iter`, `time_limit`,
 //!   `iterative_refinement`, `fast_path`, `admm_max_iter`, `admm_sigma`, `offset_free`,
-//!   `tilt_constraints`, `max_tilt`, `rate_constraints`, `max_rate`, `envelope_penalty`,
+//!   `tilt_constraints`, `max_tilt`, `rate_constraints`, `max_rate`, `max_yaw_rate`,
+//!   `envelope_penalty`,
 //!   `heading_frame`, `max_position_error` (inf: off), `tilt_compensation`,
 //!   `exact_attitude`, `max_yaw_error`.
 //! * `open_loop`: `thrust` (4, or one number; N).
@@ -414,6 +415,7 @@ fn apply_mpc(o: &mut Options, s: &mut MpcSettings) -> Result<(), FactoryError> {
         ("admm_sigma", &mut s.fast.admm_sigma),
         ("max_tilt", &mut s.max_tilt),
         ("max_rate", &mut s.max_rate),
+        ("max_yaw_rate", &mut s.max_yaw_rate),
         ("envelope_penalty", &mut s.envelope_penalty),
         ("max_yaw_error", &mut s.max_yaw_error),
     ] {

@@ -357,7 +357,7 @@ pub enum Failure {
 }
 
 impl Failure {
-    /// Lower-case name (`"flipped"`, `"lost:<reason>"`, `"not_converged"`,
+    /// Lower-case name (`"flipped"`, `"lost:"` and the supervision's reason, `"not_converged"`,
     /// `"tilt_exceeded"`, `"nominal_lost"`).
     pub fn name(&self) -> String {
         match self {

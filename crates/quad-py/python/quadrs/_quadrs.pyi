@@ -13,6 +13,7 @@ __all__ = [
     "Andi",
     "BoundResult",
     "ConfigError",
+    "EnvelopeResult",
     "DimensionError",
     "InternalError",
     "QuadrsError",
@@ -28,6 +29,7 @@ __all__ = [
     "available_controllers",
     "discretize",
     "dynamics",
+    "envelope",
     "figure8",
     "linearize_hover",
     "observability_rank",
@@ -262,6 +264,9 @@ class Lqr:
     def cost_to_go(self) -> _F64:
         """DARE solution P (12, 12)."""
     def reset(self) -> None: ...
+    @property
+    def envelope(self) -> str:
+        """not_run | inside | outside | lost: the last state against the tilt/rate limits."""
 
 @final
 class Ndi:
@@ -277,6 +282,9 @@ class Ndi:
     def control(self, x: ArrayLike, t: float) -> _F64:
         """Rotor thrusts (4,) N for the true state x (12,) at t (s)."""
     def reset(self) -> None: ...
+    @property
+    def envelope(self) -> str:
+        """not_run | inside | outside | lost: the last state against the tilt/rate limits."""
 
 @final
 class Andi:
@@ -300,6 +308,9 @@ class Andi:
     def state_estimate(self) -> _F64:
         """Estimated state (12,)."""
     def reset(self) -> None: ...
+    @property
+    def envelope(self) -> str:
+        """not_run | inside | outside | lost: the last state against the tilt/rate limits."""
 
 @final
 class Mpc:
@@ -351,6 +362,9 @@ class Mpc:
     @property
     def horizon(self) -> int: ...
     def reset(self) -> None: ...
+    @property
+    def envelope(self) -> str:
+        """not_run | inside | outside | lost: the last state against the tilt/rate limits."""
 
 @final
 class WindUkf:
@@ -414,3 +428,57 @@ def ultimate_bound(
     """Ultimate-bound sweep over sigmas (N); GIL released, Ctrl-C stops it. Every other
     keyword is a controller option, as in simulate (horizon, state_constraints, fast_path
     for the MPC, measurement "full" | "report" for ANDI, ...)."""
+
+@final
+class EnvelopeResult:
+    """Envelope study result, one entry per start (random first, then the corners)."""
+
+    @property
+    def controller(self) -> str: ...
+    @property
+    def kind(self) -> List[str]:
+        """random | far_with_gust | far_against_gust | below | above_falling | climbing |
+        tumbling | tumbling_mixed | yawed."""
+    @property
+    def t0(self) -> _F64:
+        """(n,) start time (s)."""
+    @property
+    def x0(self) -> _F64:
+        """(n, 12) initial state."""
+    @property
+    def offset(self) -> _F64:
+        """(n, 3) position offset from the reference at t0 (m)."""
+    @property
+    def recovered(self) -> NDArray[np.bool_]: ...
+    @property
+    def excluded(self) -> NDArray[np.bool_]: ...
+    @property
+    def failure(self) -> List[Optional[str]]: ...
+    @property
+    def recovery_time(self) -> List[Optional[float]]: ...
+    @property
+    def peak_tilt(self) -> _F64: ...
+    @property
+    def late_tilt(self) -> _F64: ...
+    @property
+    def final_error(self) -> _F64: ...
+    @property
+    def rate(self) -> float:
+        """Recovered share of the starts not excluded."""
+    @property
+    def summary(self) -> Dict[str, Dict[str, Union[int, float]]]: ...
+    def __len__(self) -> int: ...
+
+def envelope(
+    controller: str,
+    reference: Union[Literal["hover", "figure8"], Sequence[float], None] = None,
+    starts: int = 1000,
+    corners: bool = True,
+    seed: int = 0,
+    duration: float = 25.0,
+    motor_tau: float = 0.0,
+    workers: Optional[int] = None,
+    **options: Any,
+) -> EnvelopeResult:
+    """Flight-envelope study (docs/envelope.md): seeded hard starts plus named corners, each
+    judged against the controller's nominal run; GIL released, Ctrl-C stops it."""

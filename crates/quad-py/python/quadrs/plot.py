@@ -29,7 +29,8 @@ naming the array.
 
 The ultimate-bound plot takes the result of ``quadrs.ultimate_bound`` instead
 (arrays ``sigma``, ``bound``, ``mean_v``, ``predicted``), or a mapping from a
-label to such results to overlay several controllers.
+label to such results to overlay several controllers; the envelope plot the result of
+``quadrs.envelope`` (``offset`` (n, 3), ``recovered``, ``excluded``, ``kind``).
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ __all__ = [
     "plot_wind",
     "plot_solve_time",
     "plot_ultimate_bound",
+    "plot_envelope",
 ]  # plus the helper hover_rpm()
 
 # Report Table 3.1 (also quadrs.Params() defaults).
@@ -505,4 +507,69 @@ def plot_ultimate_bound(bound_result: Any, *, title: Optional[str] = None) -> Fi
         name = _name(items[0][1]) if len(items) == 1 else ""
         title = (f"{name.upper()}: " if name else "") + "ultimate bound under Gaussian force noise"
     ax.set_title(title)
+    return fig
+
+
+def plot_envelope(envelope_result: Any, *, title: Optional[str] = None) -> Figure:
+    """Outcome of every start of an envelope study over the position-offset plane.
+
+    Left: the horizontal offset of each start from the reference (x, y in m); right: its
+    horizontal distance against the vertical offset. Recovered starts are green dots,
+    starts that were not recovered red crosses, excluded ones gray; the named corner
+    starts are ringed. The legend gives the counts and the recovered share.
+
+    Args:
+        envelope_result: the result of ``quadrs.envelope`` (attributes or keys ``offset``
+            (n, 3) m, ``recovered`` (n,), optional ``excluded`` (n,) and ``kind`` (n
+            names), optional ``controller``).
+        title: figure title; default names the controller.
+
+    Returns:
+        The figure (two axes).
+
+    Raises:
+        ValueError: missing arrays, mismatched lengths, NaN or inf.
+    """
+    off = _array(envelope_result, "offset", 3)
+    assert off is not None
+    n = off.shape[0]
+    rec = np.asarray(_field(envelope_result, "recovered"), dtype=bool)
+    if rec.shape != (n,):
+        raise ValueError(f"`recovered` must have shape ({n},), got {rec.shape}")
+    exc_raw = _field(envelope_result, "excluded", required=False)
+    exc = np.zeros(n, dtype=bool) if exc_raw is None else np.asarray(exc_raw, dtype=bool)
+    if exc.shape != (n,):
+        raise ValueError(f"`excluded` must have shape ({n},), got {exc.shape}")
+    kind_raw = _field(envelope_result, "kind", required=False)
+    kinds = ["random"] * n if kind_raw is None else [str(k) for k in kind_raw]
+    if len(kinds) != n:
+        raise ValueError(f"`kind` must have {n} entries, got {len(kinds)}")
+    corner = np.array([k != "random" for k in kinds])
+    ok = rec & ~exc
+    bad = ~rec & ~exc
+    judged = int((~exc).sum())
+    share = 100.0 * ok.sum() / judged if judged else 100.0
+    fig = Figure(figsize=(12.0, 5.5), layout="constrained")
+    ax_xy, ax_rz = fig.subplots(1, 2)
+    horiz = np.hypot(off[:, 0], off[:, 1])
+    for ax, (a, b) in ((ax_xy, (off[:, 0], off[:, 1])), (ax_rz, (horiz, off[:, 2]))):
+        ax.scatter(a[ok], b[ok], s=10, color="tab:green", label=f"recovered ({int(ok.sum())})")
+        ax.scatter(a[bad], b[bad], s=40, marker="x", color="tab:red",
+                   label=f"not recovered ({int(bad.sum())})")
+        if exc.any():
+            ax.scatter(a[exc], b[exc], s=10, color="0.6", label=f"excluded ({int(exc.sum())})")
+        if corner.any():
+            ax.scatter(a[corner], b[corner], s=90, facecolors="none", edgecolors="k",
+                       linewidths=1.0, label="named corners")
+        ax.grid(True, alpha=0.3)
+    ax_xy.set_xlabel("x offset (m)")
+    ax_xy.set_ylabel("y offset (m)")
+    ax_xy.set_aspect("equal", adjustable="datalim")
+    ax_rz.set_xlabel("horizontal distance (m)")
+    ax_rz.set_ylabel("vertical offset (m)")
+    ax_xy.legend(fontsize="small", loc="upper right")
+    if title is None:
+        name = _name(envelope_result)
+        title = (f"{name.upper()}: " if name else "") + f"envelope, {share:.1f} % recovered"
+    fig.suptitle(title)
     return fig

@@ -1,8 +1,10 @@
 //! Settings of the MPC: horizon, weights, constraints and QP-solver options.
 
 use super::fast::FastSettings;
+#[cfg(doc)]
+use crate::control::envelope::DEFAULT_MAX_RATE;
 use crate::control::envelope::{
-    validate_max_rate, validate_max_tilt, DEFAULT_MAX_RATE, DEFAULT_MAX_TILT,
+    validate_max_rate, validate_max_tilt, DEFAULT_MAX_TILT, DEFAULT_MAX_YAW_RATE,
 };
 use crate::control::lqr::validate_lq;
 pub use crate::control::lqr::{REPORT_Q, REPORT_R};
@@ -69,6 +71,8 @@ pub enum RowKind {
     RollRate,
     /// `|thetadot| <= max_rate`.
     PitchRate,
+    /// `|psidot| <= max_yaw_rate`.
+    YawRate,
 }
 
 /// A two-sided bound on a linear function of the predicted state at every predicted
@@ -116,8 +120,11 @@ impl StateRow {
     }
 }
 
-/// Largest number of [`StateRow`]s (vz, the four tilt rows, the two rate rows).
-pub const MAX_STATE_ROWS: usize = 7;
+/// The MPC's default roll and pitch rate limit (rad/s), [`MpcSettings::max_rate`].
+pub const MPC_DEFAULT_MAX_RATE: f64 = 5.0;
+
+/// Largest number of [`StateRow`]s (vz, the four tilt rows, the three rate rows).
+pub const MAX_STATE_ROWS: usize = 8;
 
 /// The state bounds of the QP, in order (a small fixed-capacity list, `Copy`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -261,11 +268,20 @@ pub struct MpcSettings {
     /// Tilt limit (rad), in `(0, 1.24]`. Default [`DEFAULT_MAX_TILT`] = 1.15
     /// ([`crate::control::envelope`]).
     pub max_tilt: f64,
-    /// Soft bounds `|phidot|, |thetadot| <= max_rate` over the horizon (exact penalty
-    /// [`MpcSettings::envelope_penalty`] per rad/s). Default true.
+    /// Soft bounds `|phidot|, |thetadot| <= max_rate` and `|psidot| <= max_yaw_rate` over
+    /// the horizon (exact penalty [`MpcSettings::envelope_penalty`] per rad/s). Default true.
     pub rate_constraints: bool,
-    /// Roll and pitch rate limit (rad/s), finite and > 0. Default [`DEFAULT_MAX_RATE`] = 8.
+    /// Roll and pitch rate limit of the prediction (rad/s), finite and > 0. Default 5, below
+    /// NDI's [`DEFAULT_MAX_RATE`] = 8: at 8 the plan from a hard start spins the vehicle up
+    /// to the limit, and at the attitudes it then reaches the hover-linear prediction no
+    /// longer describes the vehicle (48 seeded envelope starts at N = 50: 94 % recovered
+    /// at 8, 100 % at 5; docs/mpc.md). S1 stays below 1 rad/s.
     pub max_rate: f64,
+    /// Yaw rate limit of the prediction (rad/s), finite and > 0. Default
+    /// [`DEFAULT_MAX_YAW_RATE`] = 3 (as NDI's): a hard start's plan otherwise lets the yaw
+    /// rate run (no row bounds it) and the tilted vehicle's body rate passes the
+    /// supervision's limit (measured, docs/mpc.md).
+    pub max_yaw_rate: f64,
     /// Exact-penalty weight of the tilt and rate bounds (cost units per rad or rad/s of
     /// violation, per predicted step). Default 1e6: with the report's weights and position
     /// errors of a few metres the multipliers of the hard bounds reach the order of 1e5,
@@ -326,7 +342,8 @@ impl Default for MpcSettings {
             tilt_constraints: true,
             max_tilt: DEFAULT_MAX_TILT,
             rate_constraints: true,
-            max_rate: DEFAULT_MAX_RATE,
+            max_rate: MPC_DEFAULT_MAX_RATE,
+            max_yaw_rate: DEFAULT_MAX_YAW_RATE,
             envelope_penalty: 1e6,
             heading_frame: true,
             max_position_error: 3.0,
@@ -382,6 +399,7 @@ impl MpcSettings {
             let rho = Some(self.envelope_penalty);
             rows.push(StateRow::axis(RowKind::RollRate, 9, self.max_rate, rho));
             rows.push(StateRow::axis(RowKind::PitchRate, 10, self.max_rate, rho));
+            rows.push(StateRow::axis(RowKind::YawRate, 11, self.max_yaw_rate, rho));
         }
         rows
     }
@@ -438,6 +456,9 @@ impl MpcSettings {
         }
         validate_max_tilt(self.max_tilt)?;
         validate_max_rate(self.max_rate)?;
+        if !(self.max_yaw_rate.is_finite() && self.max_yaw_rate > 0.0) {
+            return Err(bad("max_yaw_rate", "must be finite and > 0 (rad/s)"));
+        }
         if !(self.max_yaw_error > 0.0 && self.max_yaw_error <= core::f64::consts::PI) {
             return Err(bad("max_yaw_error", "must be in (0, pi] rad"));
         }
