@@ -105,3 +105,33 @@ def test_controllers_report_their_envelope_state():
         assert c.envelope == "lost"
         c.reset()
         assert c.envelope == "not_run"
+
+
+def test_settable_references_equal_built_in_ones():
+    """A flight stack's setpoints: set_hover and set_reference give the commands of a
+    controller built with that reference, bit for bit."""
+    x = np.zeros(12)
+    x[0], x[2], x[3], x[6] = 1.0, 9.0, 0.3, 0.05
+    for cls, kw in ((quadrs.Lqr, {}), (quadrs.Ndi, {}), (quadrs.Mpc, {"horizon": 10})):
+        a = cls(**kw)
+        a.set_hover([2.0, -1.0, 10.0])
+        b = cls(reference=(2.0, -1.0, 10.0), **kw)
+        for k in range(3):
+            np.testing.assert_array_equal(a.control(x, 0.02 * k), b.control(x, 0.02 * k))
+    # MPC rows sampled from the figure-8 at t + k dt equal the figure-8 itself
+    a, b = quadrs.Mpc(horizon=10), quadrs.Mpc(horizon=10)
+    t = 12.0
+    rows = []
+    for k in range(11):
+        pos, vel, _ = quadrs.figure8(t + 0.02 * k)
+        rows.append([*pos, *vel, 0.0])
+    b.set_reference(np.array(rows))
+    np.testing.assert_array_equal(a.control(x, t), b.control(x, t))
+    with pytest.raises(ValueError, match="rows"):
+        b.set_reference(np.zeros((12, 7)))  # more than horizon + 1
+    with pytest.raises(ValueError, match="rows"):
+        b.set_reference(np.zeros((3, 6)))
+    with pytest.raises(ValueError, match="rows"):
+        b.set_reference([[np.nan] * 7])
+    with pytest.raises(ValueError, match="position"):
+        b.set_hover([0.0, np.inf, 0.0])

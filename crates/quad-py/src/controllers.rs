@@ -6,7 +6,7 @@
 //! `simulate`, so a keyword means the same thing in both; the constructor arguments
 //! (`dt`, `reference`, `params`) make the [`Setup`] the defaults are taken from.
 
-use crate::convert::{finite, mat_to_py, positive, vec_to_py, vector};
+use crate::convert::{finite, mat_to_py, positive, rows, vec_to_py, vector};
 use crate::errors::IntoPyResult;
 use crate::interrupt::guarded;
 use crate::params::PyParams;
@@ -55,6 +55,10 @@ fn spec(kind: ControllerKind, setup: &Setup, options: Options) -> PyResult<Contr
     let s = ControllerSpec::parse(kind, setup, options).py()?;
     s.validate().py()?;
     Ok(s)
+}
+
+fn rows_arg(obj: &Bound<'_, PyAny>, capacity: usize) -> PyResult<Vec<[f64; 7]>> {
+    rows::<7>("rows", obj, capacity)
 }
 
 fn time(t: f64) -> PyResult<f64> {
@@ -158,6 +162,21 @@ impl PyLqr {
     fn envelope(&self) -> &'static str {
         self.inner.envelope().as_str()
     }
+
+    /// Hold the point `position` (3,) m with yaw 0 from the next step on, replacing the
+    /// reference.
+    fn set_hover(&mut self, position: &Bound<'_, PyAny>) -> PyResult<()> {
+        let p = vector::<3>("position", position)?;
+        self.inner.set_hover(&p).py()
+    }
+
+    /// Track setpoint rows (n, 7) `[x y z vx vy vz yaw]` (m, m/s, rad), one per control
+    /// period from the next step (for the MPC: one per stage; fewer than horizon + 1 rows
+    /// hold the last).
+    fn set_reference(&mut self, rows: &Bound<'_, PyAny>) -> PyResult<()> {
+        let r = rows_arg(rows, quad_ctrl::control::setpoint::DEFAULT_SETPOINT_ROWS)?;
+        self.inner.set_reference(&r).py()
+    }
 }
 
 /// Nonlinear dynamic inversion (report ch. 5) on the true state.
@@ -209,6 +228,21 @@ impl PyNdi {
     #[getter]
     fn envelope(&self) -> &'static str {
         self.inner.envelope().as_str()
+    }
+
+    /// Hold the point `position` (3,) m with yaw 0 from the next step on, replacing the
+    /// reference.
+    fn set_hover(&mut self, position: &Bound<'_, PyAny>) -> PyResult<()> {
+        let p = vector::<3>("position", position)?;
+        self.inner.set_hover(&p).py()
+    }
+
+    /// Track setpoint rows (n, 7) `[x y z vx vy vz yaw]` (m, m/s, rad), one per control
+    /// period from the next step (for the MPC: one per stage; fewer than horizon + 1 rows
+    /// hold the last).
+    fn set_reference(&mut self, rows: &Bound<'_, PyAny>) -> PyResult<()> {
+        let r = rows_arg(rows, quad_ctrl::control::setpoint::DEFAULT_SETPOINT_ROWS)?;
+        self.inner.set_reference(&r).py()
     }
 }
 
@@ -291,6 +325,21 @@ impl PyAndi {
     #[getter]
     fn envelope(&self) -> &'static str {
         self.inner.envelope().as_str()
+    }
+
+    /// Hold the point `position` (3,) m with yaw 0 from the next step on, replacing the
+    /// reference.
+    fn set_hover(&mut self, position: &Bound<'_, PyAny>) -> PyResult<()> {
+        let p = vector::<3>("position", position)?;
+        self.inner.set_hover(&p).py()
+    }
+
+    /// Track setpoint rows (n, 7) `[x y z vx vy vz yaw]` (m, m/s, rad), one per control
+    /// period from the next step (for the MPC: one per stage; fewer than horizon + 1 rows
+    /// hold the last).
+    fn set_reference(&mut self, rows: &Bound<'_, PyAny>) -> PyResult<()> {
+        let r = rows_arg(rows, quad_ctrl::control::setpoint::DEFAULT_SETPOINT_ROWS)?;
+        self.inner.set_reference(&r).py()
     }
 }
 
@@ -479,6 +528,21 @@ impl PyMpc {
     #[getter]
     fn envelope(&self) -> &'static str {
         self.inner.envelope().as_str()
+    }
+
+    /// Hold the point `position` (3,) m with yaw 0 from the next step on, replacing the
+    /// reference.
+    fn set_hover(&mut self, position: &Bound<'_, PyAny>) -> PyResult<()> {
+        let p = vector::<3>("position", position)?;
+        self.inner.set_hover(&p).py()
+    }
+
+    /// Track setpoint rows (n, 7) `[x y z vx vy vz yaw]` (m, m/s, rad), one per control
+    /// period from the next step (for the MPC: one per stage; fewer than horizon + 1 rows
+    /// hold the last).
+    fn set_reference(&mut self, rows: &Bound<'_, PyAny>) -> PyResult<()> {
+        let r = rows_arg(rows, self.inner.settings().horizon + 1)?;
+        self.inner.set_reference(&r).py()
     }
 }
 

@@ -76,6 +76,37 @@ pub fn matrix<const R: usize, const C: usize>(
     Ok(m)
 }
 
+/// An `(n, C)` array of finite floats with `1 <= n <= max_rows` rows, as rows; the row
+/// count is checked before anything is copied.
+pub fn rows<const C: usize>(
+    name: &str,
+    obj: &Bound<'_, PyAny>,
+    max_rows: usize,
+) -> PyResult<Vec<[f64; C]>> {
+    let arr = as_array(name, obj)?;
+    let view = arr.as_array();
+    let shape = view.shape();
+    if shape.len() != 2 || shape[1] != C || shape[0] == 0 {
+        return Err(dimension_error(format!(
+            "`{name}` must have shape (n, {C}) with n >= 1, got {}",
+            shape_str(shape)
+        )));
+    }
+    if shape[0] > max_rows {
+        return Err(value_error(format!(
+            "`{name}` has {} rows, more than the {max_rows} this controller holds",
+            shape[0]
+        )));
+    }
+    let out: Vec<[f64; C]> = (0..shape[0])
+        .map(|i| std::array::from_fn(|j| view[[i, j]]))
+        .collect();
+    if !out.iter().flatten().all(|v| v.is_finite()) {
+        return Err(value_error(format!("`{name}` contains NaN or inf")));
+    }
+    Ok(out)
+}
+
 /// An optional length-`N` vector: `None` gives zeros.
 pub fn vector_or_zeros<const N: usize>(
     name: &str,

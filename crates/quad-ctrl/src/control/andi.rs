@@ -123,6 +123,17 @@ impl Andi {
         self.ndi.last_internals()
     }
 
+    /// Hold `position` (m), yaw 0 ([`crate::control::Setpoint::set_hover`]).
+    pub fn set_hover(&mut self, position: &Vector3<f64>) -> Result<(), CtrlError> {
+        self.ndi.set_hover(position)
+    }
+
+    /// Track setpoint rows `[x y z vx vy vz yaw]`
+    /// ([`crate::control::Setpoint::set_reference`]).
+    pub fn set_reference(&mut self, rows: &[[f64; 7]]) -> Result<(), CtrlError> {
+        self.ndi.set_reference(rows)
+    }
+
     /// Steps whose measurement update was skipped (a subset of the fallbacks).
     pub fn skipped_updates(&self) -> u64 {
         self.wind.skipped_updates()

@@ -44,6 +44,7 @@ use super::envelope::{
     DEFAULT_MAX_YAW_RATE,
 };
 use super::heading::{into_heading, wrap_angle};
+use super::setpoint::{Setpoint, DEFAULT_SETPOINT_ROWS, SETPOINT_COLUMNS};
 use crate::error::{check_obs, CtrlError};
 use crate::linalg::dare;
 use nalgebra::SMatrix;
@@ -240,7 +241,7 @@ impl LqrDesign {
 pub struct Lqr {
     params: Params,
     settings: LqrSettings,
-    reference: AnyReference,
+    reference: Setpoint,
     design: LqrDesign,
     /// The gain in wrench coordinates, `K_w = M K` (rows T, Mx, My, Mz).
     k_wrench: SMatrix<f64, NU, NX>,
@@ -262,6 +263,7 @@ impl Lqr {
     ) -> Result<Self, CtrlError> {
         settings.validate()?;
         let design = LqrDesign::new(&model, 0.0, &settings.q, &settings.r, settings.dt)?;
+        let reference = Setpoint::new(reference, settings.dt, DEFAULT_SETPOINT_ROWS);
         Ok(Self::from_design(&model, reference, design, settings))
     }
 
@@ -270,7 +272,7 @@ impl Lqr {
     /// design's).
     pub fn from_design(
         model: &Quadrotor,
-        reference: AnyReference,
+        reference: Setpoint,
         design: LqrDesign,
         settings: LqrSettings,
     ) -> Self {
@@ -298,9 +300,25 @@ impl Lqr {
         &self.design
     }
 
-    /// The reference.
-    pub fn reference(&self) -> &AnyReference {
+    /// The reference tracked (built-in or set at run time).
+    pub fn reference(&self) -> &Setpoint {
         &self.reference
+    }
+
+    /// Mutable access to the reference, for [`Setpoint::set_hover`] and
+    /// [`Setpoint::set_reference`] and the step's [`Setpoint::begin_step`].
+    pub fn reference_mut(&mut self) -> &mut Setpoint {
+        &mut self.reference
+    }
+
+    /// Hold `position` (m), yaw 0 ([`Setpoint::set_hover`]).
+    pub fn set_hover(&mut self, position: &nalgebra::Vector3<f64>) -> Result<(), CtrlError> {
+        self.reference.set_hover(position)
+    }
+
+    /// Track setpoint rows `[x y z vx vy vz yaw]` ([`Setpoint::set_reference`]).
+    pub fn set_reference(&mut self, rows: &[[f64; SETPOINT_COLUMNS]]) -> Result<(), CtrlError> {
+        self.reference.set_reference(rows)
     }
 
     /// The command for the true state `x` at time `t` (s), within the rotor limits (N),

@@ -15,6 +15,8 @@ pub mod lqr;
 pub mod mpc;
 pub mod ndi;
 pub mod open_loop;
+pub mod setpoint;
 
 pub use controller::{Controller, Observation};
 pub use envelope::EnvelopeState;
+pub use setpoint::Setpoint;

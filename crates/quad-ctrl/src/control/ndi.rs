@@ -79,6 +79,7 @@ use super::envelope::{
     DEFAULT_MAX_YAW_RATE,
 };
 use super::heading::wrap_angle;
+use super::setpoint::{Setpoint, DEFAULT_SETPOINT_ROWS, SETPOINT_COLUMNS};
 use crate::error::{check_obs, CtrlError};
 use nalgebra::{Matrix4, Vector3, Vector4};
 use quad_dyn::{AnyReference, Input, Quadrotor, Reference, RotorLimits, State, StateExt};
@@ -252,7 +253,7 @@ impl Default for NdiInternals {
 #[derive(Debug, Clone)]
 pub struct Ndi {
     model: Quadrotor,
-    reference: AnyReference,
+    reference: Setpoint,
     settings: NdiSettings,
     thrust_min: f64,
     thrust_max: f64,
@@ -297,7 +298,7 @@ impl Ndi {
             thrust_min: settings.limits.thrust_min(p),
             thrust_max: settings.limits.thrust_max(p),
             model,
-            reference,
+            reference: Setpoint::new(reference, settings.dt, DEFAULT_SETPOINT_ROWS),
             settings,
             int_pos: Vector3::zeros(),
             int_att: Vector3::zeros(),
@@ -323,6 +324,21 @@ impl Ndi {
         &self.last
     }
 
+    /// The reference tracked (built-in or set at run time).
+    pub fn reference(&self) -> &Setpoint {
+        &self.reference
+    }
+
+    /// Hold `position` (m), yaw 0 ([`Setpoint::set_hover`]).
+    pub fn set_hover(&mut self, position: &Vector3<f64>) -> Result<(), CtrlError> {
+        self.reference.set_hover(position)
+    }
+
+    /// Track setpoint rows `[x y z vx vy vz yaw]` ([`Setpoint::set_reference`]).
+    pub fn set_reference(&mut self, rows: &[[f64; SETPOINT_COLUMNS]]) -> Result<(), CtrlError> {
+        self.reference.set_reference(rows)
+    }
+
     /// The NDI law on a state estimate `x` with an estimated external force
     /// `wind_est` (N, inertial) compensated, at time `t` (s). Advances the
     /// integrators by one control period. Returns rotor thrusts (N) within the
@@ -340,6 +356,7 @@ impl Ndi {
         }
         let s = self.settings;
         let p = *self.model.params();
+        self.reference.begin_step(t);
         let r = self.reference.sample(t);
         self.envelope = EnvelopeState::of(x, s.max_tilt, s.max_rate);
         let pos = x.position();

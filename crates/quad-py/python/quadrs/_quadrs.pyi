@@ -267,6 +267,11 @@ class Lqr:
     @property
     def envelope(self) -> str:
         """not_run | inside | outside | lost: the last state against the tilt/rate limits."""
+    def set_hover(self, position: ArrayLike) -> None:
+        """Hold the point position (3,) m, yaw 0, from the next step on."""
+    def set_reference(self, rows: ArrayLike) -> None:
+        """Track rows (n, 7) [x y z vx vy vz yaw], one per control period (MPC: per stage)
+        from the next step; fewer rows hold the last."""
 
 @final
 class Ndi:
@@ -285,6 +290,11 @@ class Ndi:
     @property
     def envelope(self) -> str:
         """not_run | inside | outside | lost: the last state against the tilt/rate limits."""
+    def set_hover(self, position: ArrayLike) -> None:
+        """Hold the point position (3,) m, yaw 0, from the next step on."""
+    def set_reference(self, rows: ArrayLike) -> None:
+        """Track rows (n, 7) [x y z vx vy vz yaw], one per control period (MPC: per stage)
+        from the next step; fewer rows hold the last."""
 
 @final
 class Andi:
@@ -311,6 +321,11 @@ class Andi:
     @property
     def envelope(self) -> str:
         """not_run | inside | outside | lost: the last state against the tilt/rate limits."""
+    def set_hover(self, position: ArrayLike) -> None:
+        """Hold the point position (3,) m, yaw 0, from the next step on."""
+    def set_reference(self, rows: ArrayLike) -> None:
+        """Track rows (n, 7) [x y z vx vy vz yaw], one per control period (MPC: per stage)
+        from the next step; fewer rows hold the last."""
 
 @final
 class Mpc:
@@ -365,6 +380,11 @@ class Mpc:
     @property
     def envelope(self) -> str:
         """not_run | inside | outside | lost: the last state against the tilt/rate limits."""
+    def set_hover(self, position: ArrayLike) -> None:
+        """Hold the point position (3,) m, yaw 0, from the next step on."""
+    def set_reference(self, rows: ArrayLike) -> None:
+        """Track rows (n, 7) [x y z vx vy vz yaw], one per control period (MPC: per stage)
+        from the next step; fewer rows hold the last."""
 
 @final
 class WindUkf:

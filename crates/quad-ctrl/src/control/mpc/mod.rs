@@ -44,6 +44,7 @@ use super::attitude::realize_hover_moments;
 use super::controller::{Controller, Observation};
 use super::envelope::EnvelopeState;
 use super::lqr::{Lqr, LqrDesign, LqrForm, LqrSettings};
+use super::setpoint::{Setpoint, SETPOINT_COLUMNS};
 use crate::error::{check_obs, CtrlError};
 use crate::estimation::{WindEstimator, WindUkf, WindUkfSettings};
 use clarabel::algebra::CscMatrix;
@@ -265,7 +266,9 @@ impl Mpc {
         settings.validate()?;
         let r0 = reference.sample(0.0);
         check_obs("reference", r0.pos.as_slice())?;
-        let design = LqrDesign::new(&model, r0.yaw, &settings.q, &settings.r, settings.dt)?;
+        // in the heading frame the QP is the yaw-0 model whatever the heading
+        let design_yaw = if settings.heading_frame { 0.0 } else { r0.yaw };
+        let design = LqrDesign::new(&model, design_yaw, &settings.q, &settings.r, settings.dt)?;
         // force input G = dx'/dF = [0; I/m; 0; 0], ZOH over dt on the same hover model
         let (a_c, _) = linearize_hover(&model, r0.yaw);
         let mut g = SMatrix::<f64, NX, 3>::zeros();
@@ -314,7 +317,7 @@ impl Mpc {
             model,
             lqr: Lqr::from_design(
                 &model,
-                reference,
+                Setpoint::new(reference, settings.dt, settings.horizon + 1),
                 design,
                 LqrSettings {
                     q: settings.q,
@@ -381,6 +384,7 @@ impl Mpc {
     fn solve_step(&mut self, t: f64, x: &State) -> Result<Input, CtrlError> {
         check_obs("state", x.as_slice())?;
         check_obs("time", &[t])?;
+        self.lqr.reference_mut().begin_step(t);
         let start = Instant::now();
         self.envelope = EnvelopeState::of(x, self.settings.max_tilt, self.settings.max_rate);
         // 1. The QP data of this step (reference preview in q, Ad x0 in b; the same
@@ -581,7 +585,7 @@ impl Mpc {
         let s = &self.settings;
         let l = self.qp.layout;
         let design = *self.lqr.design();
-        let reference = *self.lqr.reference();
+        let reference = self.lqr.reference();
         let x0 = frame.state_in(x);
         *x0_out = x0;
         // dynamics rows: x_1 - Bd du_0 = Ad x0 + c, x_{k+1} - Ad x_k - Bd du_k = c
@@ -697,9 +701,20 @@ impl Mpc {
         &self.model
     }
 
-    /// The reference.
-    pub fn reference(&self) -> &AnyReference {
+    /// The reference tracked (built-in or set at run time).
+    pub fn reference(&self) -> &Setpoint {
         self.lqr.reference()
+    }
+
+    /// Hold `position` (m), yaw 0, from the next step on ([`Setpoint::set_hover`]).
+    pub fn set_hover(&mut self, position: &Vector3<f64>) -> Result<(), CtrlError> {
+        self.lqr.set_hover(position)
+    }
+
+    /// Track setpoint rows `[x y z vx vy vz yaw]` (m, m/s, rad), one per stage from the
+    /// next step; fewer than `N + 1` rows hold the last ([`Setpoint::set_reference`]).
+    pub fn set_reference(&mut self, rows: &[[f64; SETPOINT_COLUMNS]]) -> Result<(), CtrlError> {
+        self.lqr.set_reference(rows)
     }
 
     /// The prediction model `(Ad, Bd)` at `settings.dt`.
