@@ -116,6 +116,6 @@ pub struct SimResult {
     /// Steps on which the controller applied its internal fallback.
     pub fallbacks: u64,
     /// True if the run stopped early because the state became non-finite or left
-    /// the 10 km box (the log ends there).
+    /// [`super::DIVERGENCE_RADIUS`] (10 km from the origin; the log ends there).
     pub diverged: bool,
 }

@@ -12,4 +12,4 @@ pub mod sensors;
 pub use log::{SimLog, SimResult};
 pub use metrics::Metrics;
 pub use runner::{simulate, simulate_with, Cancel};
-pub use scenario::{Scenario, WindSpec};
+pub use scenario::{Scenario, WindSpec, DIVERGENCE_RADIUS};

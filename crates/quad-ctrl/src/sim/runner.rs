@@ -15,7 +15,7 @@
 
 use super::log::{SimLog, SimResult};
 use super::metrics::Metrics;
-use super::scenario::Scenario;
+use super::scenario::{Scenario, DIVERGENCE_RADIUS};
 use super::sensors::Sensors;
 use crate::control::{Controller, Observation};
 use crate::error::CtrlError;
@@ -151,7 +151,7 @@ pub fn simulate_with<C: Controller + ?Sized>(
             let f = disturbance.step_force(ti);
             x = rk4_step(&model, &x, &u_applied, &f, h);
         }
-        if !x.iter().all(|v| v.is_finite()) || x.fixed_rows::<3>(0).norm() > 1e4 {
+        if !x.iter().all(|v| v.is_finite()) || x.fixed_rows::<3>(0).norm() > DIVERGENCE_RADIUS {
             diverged = true;
             break;
         }

@@ -25,6 +25,11 @@ use quad_dyn::{
     DEFAULT_PLANT_DT,
 };
 
+/// Distance from the origin (m) beyond which a run counts as diverged and stops. A start
+/// or a reference point beyond it is refused by [`Scenario::validate`]: a run could not
+/// leave it, and its squared errors would overflow the metrics.
+pub const DIVERGENCE_RADIUS: f64 = 1e4;
+
 /// Which disturbance acts on the plant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum WindSpec {
@@ -195,6 +200,18 @@ impl Scenario {
                 reason: "must be finite",
             });
         }
+        if self.x0.fixed_rows::<3>(0).norm() > DIVERGENCE_RADIUS {
+            return Err(CtrlError::InvalidSetting {
+                name: "x0",
+                reason: "its position is beyond the 10 km divergence radius",
+            });
+        }
+        if quad_dyn::Reference::sample(&self.reference, 0.0).pos.norm() > DIVERGENCE_RADIUS {
+            return Err(CtrlError::InvalidSetting {
+                name: "reference",
+                reason: "its position is beyond the 10 km divergence radius",
+            });
+        }
         if self.control_steps() == 0 {
             return Err(CtrlError::InvalidSetting {
                 name: "duration",
@@ -203,5 +220,26 @@ impl Scenario {
         }
         self.substeps()?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quad_dyn::Hover;
+
+    #[test]
+    fn a_start_or_reference_beyond_the_divergence_radius_is_refused() {
+        let mut s = Scenario::s1();
+        s.x0[0] = DIVERGENCE_RADIUS * 0.999;
+        assert!(s.validate().is_ok());
+        s.x0[0] = DIVERGENCE_RADIUS * 1.001;
+        let e = s.validate().unwrap_err();
+        assert!(e.to_string().contains("x0"), "{e}");
+        let mut s = Scenario::s1();
+        let far = Vector3::new(0.0, DIVERGENCE_RADIUS * 1.001, 0.0);
+        s.reference = AnyReference::Hover(Hover::new(far, 0.0).unwrap());
+        let e = s.validate().unwrap_err();
+        assert!(e.to_string().contains("reference"), "{e}");
     }
 }
