@@ -5,11 +5,19 @@
 //! be finite; otherwise a `quadrs.DimensionError` (shape) or `quadrs.ConfigError`
 //! (NaN/inf, not numeric), both `ValueError`s, naming the argument. Outputs: fresh
 //! C-contiguous float64 arrays (row-major, so matrices read as in the equations).
+//!
+//! Scalar arguments (`dt`, `t`, `duration`, `horizon`, `seed`, ...) are read by the
+//! named converters at the end of this file (`#[pyo3(from_py_with = ...)]`): an int
+//! beyond the range of the Rust type is a `quadrs.ConfigError` naming the argument
+//! (instead of Python's `OverflowError`), and an array where a number is expected is a
+//! `TypeError` (instead of numpy's deprecated size-1 conversion).
 
 use crate::errors::{dimension_error, value_error};
 use nalgebra::{SMatrix, SVector};
 use numpy::ndarray::{Array1, Array2};
-use numpy::{AllowTypeChange, IntoPyArray, IxDyn, PyArray1, PyArray2, PyArrayLike};
+use numpy::PyUntypedArrayMethods;
+use numpy::{AllowTypeChange, IntoPyArray, IxDyn, PyArray1, PyArray2, PyArrayLike, PyUntypedArray};
+use pyo3::exceptions::{PyOverflowError, PyTypeError};
 use pyo3::prelude::*;
 
 /// Read `obj` as a float64 array of any shape; `ValueError` naming `name` if it is not numeric.
@@ -76,6 +84,21 @@ pub fn matrix<const R: usize, const C: usize>(
     Ok(m)
 }
 
+/// A 1-D array of any length (finite floats).
+pub fn floats_1d(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let arr = as_array(name, obj)?;
+    let view = arr.as_array();
+    if view.ndim() != 1 {
+        return Err(dimension_error(format!(
+            "`{name}` must be one-dimensional, got shape {}",
+            shape_str(view.shape())
+        )));
+    }
+    let v: Vec<f64> = view.iter().copied().collect();
+    check_finite(name, &v)?;
+    Ok(v)
+}
+
 /// An optional length-`N` vector: `None` gives zeros.
 pub fn vector_or_zeros<const N: usize>(
     name: &str,
@@ -134,4 +157,88 @@ pub fn rows_to_py<'py, const N: usize>(
 /// A slice as a fresh `(len,)` array.
 pub fn slice_to_py<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
     Array1::from_vec(v.to_vec()).into_pyarray(py)
+}
+
+/// A scalar argument of type `T` named `name`. Out of the range of `T` (an int too
+/// large for a float, an `i64` or an `i128`): `ConfigError` naming `name`. A numpy array
+/// with dimensions, or any other non-number: `TypeError` naming `name`.
+pub fn scalar<'a, 'py, T>(name: &str, obj: &'a Bound<'py, PyAny>) -> PyResult<T>
+where
+    T: FromPyObject<'a, 'py>,
+    T::Error: Into<PyErr>,
+{
+    if let Ok(a) = obj.cast::<PyUntypedArray>() {
+        if a.ndim() > 0 {
+            return Err(PyTypeError::new_err(format!(
+                "`{name}` must be a number, not an array of shape {}",
+                shape_str(a.shape())
+            )));
+        }
+    }
+    obj.extract::<T>().map_err(|e| {
+        let e: PyErr = e.into();
+        let py = obj.py();
+        if e.is_instance_of::<PyOverflowError>(py) {
+            let text = obj
+                .repr()
+                .map(|r| r.to_string())
+                .unwrap_or_else(|_| "?".into());
+            let shown = if text.len() > 40 {
+                format!("{}... ({} digits)", &text[..20], text.len())
+            } else {
+                text
+            };
+            value_error(format!("`{name}` is out of range: {shown}"))
+        } else if e.is_instance_of::<PyTypeError>(py) {
+            PyTypeError::new_err(format!("`{name}`: {}", e.value(py)))
+        } else {
+            e
+        }
+    })
+}
+
+/// Named converters for `#[pyo3(from_py_with = ...)]` (pyo3 takes a path, not a call).
+macro_rules! scalar_args {
+    ($($f:ident: $t:ty = $name:literal;)*) => {$(
+        #[doc = concat!("The argument `", $name, "` as `", stringify!($t), "` ([`scalar`]).")]
+        pub fn $f(obj: &Bound<'_, PyAny>) -> PyResult<$t> {
+            scalar::<$t>($name, obj)
+        }
+    )*};
+}
+
+/// Converters of the scalar arguments, one per argument name.
+pub mod arg {
+    use super::scalar;
+    use pyo3::prelude::*;
+
+    /// `sigmas` of `ultimate_bound`: a 1-D numeric array ([`super::floats_1d`]).
+    pub fn sigmas(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+        super::floats_1d("sigmas", obj)
+    }
+
+    scalar_args! {
+        dt: f64 = "dt";
+        opt_dt: Option<f64> = "dt";
+        t: f64 = "t";
+        amplitude: f64 = "amplitude";
+        omega: f64 = "omega";
+        tau: f64 = "tau";
+        yaw: f64 = "yaw";
+        duration: f64 = "duration";
+        control_rate: f64 = "control_rate";
+        settle: f64 = "settle";
+        seed: i128 = "seed";
+        horizon: i64 = "horizon";
+        workers: Option<i64> = "workers";
+        mass: Option<f64> = "mass";
+        arm: Option<f64> = "arm";
+        ix: Option<f64> = "ix";
+        iy: Option<f64> = "iy";
+        iz: Option<f64> = "iz";
+        kf: Option<f64> = "kf";
+        km: Option<f64> = "km";
+        drag: Option<f64> = "drag";
+        g: Option<f64> = "g";
+    }
 }

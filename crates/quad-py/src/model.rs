@@ -1,7 +1,9 @@
 //! Bindings of the model contract (issue 2): dynamics, RK4, figure-8, hover
 //! linearization and zero-order-hold discretization.
 
-use crate::convert::{finite, mat_to_py, matrix, positive, vec_to_py, vector, vector_or_zeros};
+use crate::convert::{
+    arg, finite, mat_to_py, matrix, positive, vec_to_py, vector, vector_or_zeros,
+};
 use crate::errors::{value_error, IntoPyResult};
 use crate::params::PyParams;
 use numpy::{PyArray1, PyArray2};
@@ -59,7 +61,7 @@ pub fn rk4_step<'py>(
     py: Python<'py>,
     x: &Bound<'py, PyAny>,
     u: &Bound<'py, PyAny>,
-    dt: f64,
+    #[pyo3(from_py_with = arg::dt)] dt: f64,
     wind: Option<&Bound<'py, PyAny>>,
     params: Option<PyRef<'py, PyParams>>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
@@ -81,10 +83,10 @@ pub fn rk4_step<'py>(
 )]
 pub fn figure8<'py>(
     py: Python<'py>,
-    t: f64,
-    amplitude: f64,
-    omega: f64,
-    tau: f64,
+    #[pyo3(from_py_with = arg::t)] t: f64,
+    #[pyo3(from_py_with = arg::amplitude)] amplitude: f64,
+    #[pyo3(from_py_with = arg::omega)] omega: f64,
+    #[pyo3(from_py_with = arg::tau)] tau: f64,
 ) -> PyResult<Vec3Triple<'py>> {
     let t = finite("t", t)?;
     if t < 0.0 {
@@ -92,6 +94,16 @@ pub fn figure8<'py>(
     }
     let f = Figure8::new(amplitude, omega, tau).py()?;
     let r = f.sample(t);
+    // Extreme (valid) amplitude, omega or tau overflow the derivatives: refuse, never inf.
+    if ![r.pos, r.vel, r.acc]
+        .iter()
+        .all(|v| v.iter().all(|x| x.is_finite()))
+    {
+        return Err(value_error(format!(
+            "`amplitude`, `omega`, `tau`: the figure-8 overflows at t = {t} \
+             (amplitude = {amplitude}, omega = {omega}, tau = {tau})"
+        )));
+    }
     Ok((
         vec_to_py(py, &r.pos),
         vec_to_py(py, &r.vel),
@@ -105,11 +117,17 @@ pub fn figure8<'py>(
 pub fn linearize_hover<'py>(
     py: Python<'py>,
     params: Option<PyRef<'py, PyParams>>,
-    yaw: f64,
+    #[pyo3(from_py_with = arg::yaw)] yaw: f64,
 ) -> PyResult<MatPair<'py>> {
     let m = model(params)?;
     let yaw = finite("yaw", yaw)?;
     let (a, b) = quad_dyn::linearize_hover(&m, yaw);
+    // Extreme (valid) parameters, e.g. a tiny mass or inertia, overflow the Jacobians.
+    if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite())) {
+        return Err(value_error(
+            "`params`: the hover Jacobians overflow (a mass or inertia too small for float64)",
+        ));
+    }
     Ok((mat_to_py(py, &a), mat_to_py(py, &b)))
 }
 
@@ -122,7 +140,7 @@ pub fn discretize_py<'py>(
     py: Python<'py>,
     A: &Bound<'py, PyAny>,
     B: &Bound<'py, PyAny>,
-    dt: f64,
+    #[pyo3(from_py_with = arg::dt)] dt: f64,
 ) -> PyResult<MatPair<'py>> {
     let a = matrix::<NX, NX>("A", A)?;
     let b = matrix::<NX, NU>("B", B)?;

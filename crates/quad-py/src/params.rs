@@ -1,6 +1,7 @@
 //! `quadrs.Params`: the physical parameters (report Table 3.1), validated on every change.
 
-use crate::errors::IntoPyResult;
+use crate::convert::{arg, scalar};
+use crate::errors::{value_error, IntoPyResult};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quad_dyn::Params;
@@ -22,10 +23,28 @@ pub struct PyParams {
 pub const FIELDS: [&str; 9] = ["mass", "arm", "ix", "iy", "iz", "kf", "km", "drag", "g"];
 
 impl PyParams {
-    fn set(&mut self, f: impl FnOnce(&mut Params)) -> PyResult<()> {
-        let mut p = self.inner;
-        f(&mut p);
+    /// Validate `p` (every field, and the hover thrust, which must not overflow).
+    fn check(p: &Params) -> PyResult<()> {
         p.validate().py()?;
+        if !p.hover_thrust().is_finite() {
+            return Err(value_error(format!(
+                "`mass` x `g` overflows float64 (mass = {}, g = {})",
+                p.mass, p.g
+            )));
+        }
+        Ok(())
+    }
+
+    fn set(
+        &mut self,
+        name: &str,
+        v: &Bound<'_, PyAny>,
+        f: impl FnOnce(&mut Params, f64),
+    ) -> PyResult<()> {
+        let v: f64 = scalar(name, v)?;
+        let mut p = self.inner;
+        f(&mut p, v);
+        Self::check(&p)?;
         self.inner = p;
         Ok(())
     }
@@ -47,15 +66,15 @@ impl PyParams {
     #[pyo3(signature = (*, mass=None, arm=None, ix=None, iy=None, iz=None, kf=None, km=None, drag=None, g=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        mass: Option<f64>,
-        arm: Option<f64>,
-        ix: Option<f64>,
-        iy: Option<f64>,
-        iz: Option<f64>,
-        kf: Option<f64>,
-        km: Option<f64>,
-        drag: Option<f64>,
-        g: Option<f64>,
+        #[pyo3(from_py_with = arg::mass)] mass: Option<f64>,
+        #[pyo3(from_py_with = arg::arm)] arm: Option<f64>,
+        #[pyo3(from_py_with = arg::ix)] ix: Option<f64>,
+        #[pyo3(from_py_with = arg::iy)] iy: Option<f64>,
+        #[pyo3(from_py_with = arg::iz)] iz: Option<f64>,
+        #[pyo3(from_py_with = arg::kf)] kf: Option<f64>,
+        #[pyo3(from_py_with = arg::km)] km: Option<f64>,
+        #[pyo3(from_py_with = arg::drag)] drag: Option<f64>,
+        #[pyo3(from_py_with = arg::g)] g: Option<f64>,
     ) -> PyResult<Self> {
         let d = Params::default();
         let p = Params {
@@ -69,7 +88,7 @@ impl PyParams {
             drag: drag.unwrap_or(d.drag),
             g: g.unwrap_or(d.g),
         };
-        p.validate().py()?;
+        Self::check(&p)?;
         Ok(Self { inner: p })
     }
 
@@ -79,8 +98,8 @@ impl PyParams {
         self.inner.mass
     }
     #[setter]
-    fn set_mass(&mut self, v: f64) -> PyResult<()> {
-        self.set(|p| p.mass = v)
+    fn set_mass(&mut self, v: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.set("mass", v, |p, v| p.mass = v)
     }
     /// Arm length l, centre of mass to rotor axis (m).
     #[getter]
@@ -88,8 +107,8 @@ impl PyParams {
         self.inner.arm
     }
     #[setter]
-    fn set_arm(&mut self, v: f64) -> PyResult<()> {
-        self.set(|p| p.arm = v)
+    fn set_arm(&mut self, v: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.set("arm", v, |p, v| p.arm = v)
     }
     /// Inertia about body x (kg m^2).
     #[getter]
@@ -97,8 +116,8 @@ impl PyParams {
         self.inner.ix
     }
     #[setter]
-    fn set_ix(&mut self, v: f64) -> PyResult<()> {
-        self.set(|p| p.ix = v)
+    fn set_ix(&mut self, v: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.set("ix", v, |p, v| p.ix = v)
     }
     /// Inertia about body y (kg m^2).
     #[getter]
@@ -106,8 +125,8 @@ impl PyParams {
         self.inner.iy
     }
     #[setter]
-    fn set_iy(&mut self, v: f64) -> PyResult<()> {
-        self.set(|p| p.iy = v)
+    fn set_iy(&mut self, v: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.set("iy", v, |p, v| p.iy = v)
     }
     /// Inertia about body z (kg m^2).
     #[getter]
@@ -115,8 +134,8 @@ impl PyParams {
         self.inner.iz
     }
     #[setter]
-    fn set_iz(&mut self, v: f64) -> PyResult<()> {
-        self.set(|p| p.iz = v)
+    fn set_iz(&mut self, v: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.set("iz", v, |p, v| p.iz = v)
     }
     /// Thrust coefficient Kf, f = Kf w^2 (N s^2/rad^2).
     #[getter]
@@ -124,8 +143,8 @@ impl PyParams {
         self.inner.kf
     }
     #[setter]
-    fn set_kf(&mut self, v: f64) -> PyResult<()> {
-        self.set(|p| p.kf = v)
+    fn set_kf(&mut self, v: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.set("kf", v, |p, v| p.kf = v)
     }
     /// Drag-moment coefficient Km, tau = Km w^2 (N m s^2/rad^2).
     #[getter]
@@ -133,8 +152,8 @@ impl PyParams {
         self.inner.km
     }
     #[setter]
-    fn set_km(&mut self, v: f64) -> PyResult<()> {
-        self.set(|p| p.km = v)
+    fn set_km(&mut self, v: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.set("km", v, |p, v| p.km = v)
     }
     /// Linear translational drag coefficient A, force -A v (N s/m).
     #[getter]
@@ -142,8 +161,8 @@ impl PyParams {
         self.inner.drag
     }
     #[setter]
-    fn set_drag(&mut self, v: f64) -> PyResult<()> {
-        self.set(|p| p.drag = v)
+    fn set_drag(&mut self, v: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.set("drag", v, |p, v| p.drag = v)
     }
     /// Gravitational acceleration (m/s^2).
     #[getter]
@@ -151,8 +170,8 @@ impl PyParams {
         self.inner.g
     }
     #[setter]
-    fn set_g(&mut self, v: f64) -> PyResult<()> {
-        self.set(|p| p.g = v)
+    fn set_g(&mut self, v: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.set("g", v, |p, v| p.g = v)
     }
 
     /// Per-rotor thrust at hover, m g / 4 (N).

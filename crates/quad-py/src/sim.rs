@@ -5,16 +5,20 @@
 //! the GIL released ([`crate::interrupt::interruptible`]: Ctrl-C stops it), and, for
 //! `simulate_many`, on rayon worker threads.
 
-use crate::convert::{positive, rows_to_py, slice_to_py, vector};
+use crate::convert::{arg, positive, rows_to_py, scalar, slice_to_py, vector};
 use crate::errors::{factory_error, size_error, value_error};
 use crate::interrupt::interruptible;
 use crate::params::PyParams;
 use nalgebra::Vector3;
 use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
+use quad_ctrl::control::mpc::MAX_HORIZON;
 use quad_ctrl::estimation::SensorNoise;
-use quad_ctrl::factory::{build, FactoryError, OptValue, Options, Setup};
+use quad_ctrl::factory::{
+    build, ControllerKind, ControllerSpec, FactoryError, OptValue, Options, Setup,
+};
 use quad_ctrl::sim::log::{SimLog, MAX_LOG_BYTES};
 use quad_ctrl::sim::{simulate_with, Cancel, Scenario, SimResult, WindSpec};
 use quad_dyn::{AnyReference, Hover, Params, NX};
@@ -47,14 +51,45 @@ pub fn run(spec: &RunSpec, cancel: &Cancel) -> Result<SimResult, FactoryError> {
     Ok(simulate_with(ctrl.as_mut(), &spec.scenario, cancel)?)
 }
 
-/// Bytes of memory a run's log takes: the Rust log and its numpy copy.
+/// Memory a run takes besides its log (bytes): its spec, the Rust result and the
+/// `SimResult` with its ten numpy arrays. Measured: 100 000 one-step runs of
+/// `simulate_many` took 510 MB of resident memory, about 5 kB a run; 8 kB keeps a margin.
+pub const RUN_OVERHEAD_BYTES: u128 = 8 << 10;
+
+/// Bytes of memory a run takes: the Rust log, its numpy copy and the fixed
+/// [`RUN_OVERHEAD_BYTES`].
 pub fn run_bytes(spec: &RunSpec) -> u128 {
-    2 * SimLog::bytes_for(spec.scenario.control_steps() as u128)
+    2 * SimLog::bytes_for(spec.scenario.control_steps() as u128) + RUN_OVERHEAD_BYTES
 }
 
-/// Largest total log memory of one `simulate_many` call (bytes): 8 GiB (Rust logs and
-/// their numpy copies).
+/// Largest total memory of one `simulate_many` call (bytes): 8 GiB (Rust logs, their
+/// numpy copies and the per-run overhead, [`run_bytes`]).
 pub const MAX_SWEEP_BYTES: u128 = 8 << 30;
+
+/// Memory of an MPC controller per horizon step (bytes), an upper bound: measured
+/// (maximum resident set after construction and one step) 30 kB a step at N = 1000 to
+/// 10 000 and 95 kB at N = 320, the largest horizon with the fast path's dense Schur
+/// table.
+pub const MPC_BYTES_PER_HORIZON_STEP: u128 = 100 << 10;
+
+/// Memory of the controller a run builds (bytes): an MPC's grows with its horizon
+/// ([`MPC_BYTES_PER_HORIZON_STEP`]); the other controllers' is fixed and small (in
+/// [`RUN_OVERHEAD_BYTES`]). Options the factory refuses count 0 (the run reports them).
+pub fn controller_bytes(spec: &RunSpec) -> u128 {
+    let setup = Setup::from_scenario(&spec.scenario);
+    let parsed = ControllerKind::from_name(&spec.controller)
+        .and_then(|k| ControllerSpec::parse(k, &setup, spec.options.clone()));
+    match parsed {
+        Ok(ControllerSpec::Mpc(s)) => {
+            MPC_BYTES_PER_HORIZON_STEP * s.horizon.min(MAX_HORIZON) as u128
+        }
+        _ => 0,
+    }
+}
+
+/// Configurations parsed between two signal checks of `simulate_many` (parsing a
+/// million of them takes seconds).
+const CONFIGS_PER_SIGNAL_CHECK: usize = 1000;
 
 /// Largest `workers` of `simulate_many`.
 pub const MAX_WORKERS: i64 = 256;
@@ -166,9 +201,16 @@ fn params_arg(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Params> {
         .map_err(|_| value_error(format!("`{key}` must be a quadrs.Params")))
 }
 
+/// A number given as a keyword option or a config entry: any failure is a `ConfigError`
+/// naming `key` (out of range included).
 fn float_arg(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
-    v.extract::<f64>()
-        .map_err(|_| value_error(format!("`{key}` must be a number")))
+    scalar::<f64>(key, v).map_err(|e| {
+        if e.is_instance_of::<PyTypeError>(v.py()) {
+            value_error(format!("`{key}` must be a number"))
+        } else {
+            e
+        }
+    })
 }
 
 /// Parse the arguments of `simulate` into a [`RunSpec`]. Scenario keywords are taken
@@ -400,8 +442,10 @@ impl PySimResult {
     }
 
     /// Save every array to a `.npz` file (numpy.savez); `wind_est` is left out when
-    /// None, scalar metrics are stored as `metric_<name>` (None ones left out).
-    fn save_npz(&self, py: Python<'_>, path: &Bound<'_, PyAny>) -> PyResult<()> {
+    /// None, scalar metrics are stored as `metric_<name>` (None ones left out). A path
+    /// that cannot be written is an `OSError`.
+    fn save_npz(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        check_path(&path)?;
         let kw = PyDict::new(py);
         for (k, v) in self.arrays(py) {
             if let Some(v) = v {
@@ -425,8 +469,9 @@ impl PySimResult {
 
     /// Save the log as CSV, one row per control step: t, x0..x11, xref0..xref11,
     /// u1..u4 (N), rpm1..rpm4, wind_x..wind_z (N), [west_x..west_z (N)], saturated,
-    /// compute_time (s).
+    /// compute_time (s). A path that cannot be written is an `OSError`.
     fn save_csv(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        check_path(&path)?;
         let text = py.detach(|| self.csv_text());
         std::fs::File::create(&path)
             .and_then(|mut f| f.write_all(text.as_bytes()))
@@ -449,6 +494,17 @@ impl PySimResult {
             if self.inner.diverged { "True" } else { "False" }
         )
     }
+}
+
+/// A path with a NUL byte is a `ConfigError` (the OS cannot represent it).
+fn check_path(path: &std::path::Path) -> PyResult<()> {
+    if path.as_os_str().as_encoded_bytes().contains(&0) {
+        return Err(value_error(format!(
+            "`path` contains a NUL byte: {:?}",
+            path.display().to_string()
+        )));
+    }
+    Ok(())
 }
 
 impl PySimResult {
@@ -502,10 +558,10 @@ impl PySimResult {
 pub fn simulate(
     py: Python<'_>,
     controller: &str,
-    duration: f64,
+    #[pyo3(from_py_with = arg::duration)] duration: f64,
     wind: &str,
-    seed: i128,
-    control_rate: f64,
+    #[pyo3(from_py_with = arg::seed)] seed: i128,
+    #[pyo3(from_py_with = arg::control_rate)] control_rate: f64,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PySimResult> {
     let spec = make_spec(controller, duration, wind, seed, control_rate, options)?;
@@ -566,9 +622,13 @@ fn spec_from_config(item: &Bound<'_, PyAny>) -> PyResult<RunSpec> {
         None => "sine".into(),
     };
     let seed: i128 = match take("seed")? {
-        Some(v) => v
-            .extract()
-            .map_err(|_| value_error("`seed` must be an integer"))?,
+        Some(v) => scalar::<i128>("seed", &v).map_err(|e| {
+            if e.is_instance_of::<PyTypeError>(v.py()) {
+                value_error("`seed` must be an integer")
+            } else {
+                e
+            }
+        })?,
         None => 0,
     };
     let control_rate = match take("control_rate")? {
@@ -588,6 +648,9 @@ pub fn specs_from_configs(py: Python<'_>, configs: &Bound<'_, PyAny>) -> PyResul
         .map_err(|_| value_error("`configs` must be a list of dicts"))?
         .enumerate()
     {
+        if i % CONFIGS_PER_SIGNAL_CHECK == CONFIGS_PER_SIGNAL_CHECK - 1 {
+            py.check_signals()?;
+        }
         if i >= MAX_RUNS {
             return Err(size_error(format!(
                 "`configs` holds more than {MAX_RUNS} configurations (the limit per call)"
@@ -599,8 +662,9 @@ pub fn specs_from_configs(py: Python<'_>, configs: &Bound<'_, PyAny>) -> PyResul
         bytes = bytes.saturating_add(run_bytes(&spec));
         if bytes > MAX_SWEEP_BYTES {
             return Err(size_error(format!(
-                "`configs`: the logs of the first {} runs would need {bytes} bytes, over the \
-                 limit of {MAX_SWEEP_BYTES} bytes per call (logs and their numpy copies)",
+                "`configs`: the first {} runs would need {bytes} bytes, over the limit of \
+                 {MAX_SWEEP_BYTES} bytes per call (logs, their numpy copies and \
+                 {RUN_OVERHEAD_BYTES} bytes a run)",
                 i + 1
             )));
         }
@@ -609,15 +673,53 @@ pub fn specs_from_configs(py: Python<'_>, configs: &Bound<'_, PyAny>) -> PyResul
     Ok(specs)
 }
 
-/// Check `workers` (`None`: one per core) against [`MAX_WORKERS`].
+/// The controllers alive at once (one per worker thread) with the logs of every run
+/// must fit in [`MAX_SWEEP_BYTES`] (an MPC at a long horizon takes up to a gigabyte).
+fn check_controller_memory(specs: &[RunSpec], workers: Option<usize>) -> PyResult<()> {
+    let threads = workers
+        .unwrap_or_else(rayon::current_num_threads)
+        .min(specs.len()) as u128;
+    let largest = specs.iter().map(controller_bytes).max().unwrap_or(0);
+    let logs: u128 = specs.iter().map(run_bytes).sum();
+    let bytes = logs.saturating_add(threads * largest);
+    if bytes > MAX_SWEEP_BYTES {
+        return Err(size_error(format!(
+            "`configs` with `workers` = {threads}: {threads} controllers of up to {largest} \
+             bytes alive at once (an MPC takes {MPC_BYTES_PER_HORIZON_STEP} bytes per horizon \
+             step) and the runs' logs would need {bytes} bytes in all, over the limit of \
+             {MAX_SWEEP_BYTES} bytes per call; use fewer workers or shorter horizons"
+        )));
+    }
+    Ok(())
+}
+
+/// Check `workers` (`None`: one per core): below 1 is a `ConfigError`, above
+/// [`MAX_WORKERS`] a `SizeLimitError`, both naming the cap.
 pub fn workers_arg(workers: Option<i64>) -> PyResult<Option<usize>> {
     match workers {
         None => Ok(None),
         Some(w) if (1..=MAX_WORKERS).contains(&w) => Ok(Some(w as usize)),
+        Some(w) if w > MAX_WORKERS => Err(size_error(format!(
+            "`workers` must be in 1..={MAX_WORKERS} (the cap on threads per call), got {w}"
+        ))),
         Some(w) => Err(value_error(format!(
             "`workers` must be in 1..={MAX_WORKERS} (the cap on threads per call), got {w}"
         ))),
     }
+}
+
+/// The `workers` argument: an int too large even for `i64` is over the cap as well
+/// (`SizeLimitError`), not an `OverflowError`.
+fn workers_py(obj: &Bound<'_, PyAny>) -> PyResult<Option<i64>> {
+    if obj.is_instance_of::<PyInt>() && obj.gt(MAX_WORKERS)? {
+        return Err(size_error(format!(
+            "`workers` must be in 1..={MAX_WORKERS} (the cap on threads per call), got {}",
+            scalar::<i128>("workers", obj)
+                .map(|w| w.to_string())
+                .unwrap_or_else(|_| "an int beyond 2^127".into())
+        )));
+    }
+    arg::workers(obj)
 }
 
 /// Run every spec on a rayon pool of `workers` threads (default: one per core), in order;
@@ -649,15 +751,19 @@ pub fn run_all(
 pub fn simulate_many(
     py: Python<'_>,
     configs: &Bound<'_, PyAny>,
-    workers: Option<i64>,
+    #[pyo3(from_py_with = workers_py)] workers: Option<i64>,
 ) -> PyResult<Vec<PySimResult>> {
     let workers = workers_arg(workers)?;
     let specs = specs_from_configs(py, configs)?;
+    check_controller_memory(&specs, workers)?;
     let names: Vec<String> = specs.iter().map(|s| s.controller.clone()).collect();
     let results = interruptible(py, move |cancel| run_all(&specs, workers, cancel))?
         .map_err(|e| crate::errors::internal_error(format!("cannot start worker threads: {e}")))?;
     let mut out = Vec::with_capacity(results.len());
     for (i, (r, name)) in results.into_iter().zip(&names).enumerate() {
+        if i % CONFIGS_PER_SIGNAL_CHECK == CONFIGS_PER_SIGNAL_CHECK - 1 {
+            py.check_signals()?;
+        }
         let r = r.map_err(|e| with_context(py, factory_error(e), &format!("configs[{i}]")))?;
         out.push(PySimResult::new(py, name, r));
     }

@@ -1,7 +1,7 @@
 //! The analysis functions: `ultimate_bound` (report 4.5 / 6.6) and its `BoundResult`,
 //! and `observability_rank`. Long ones run interruptibly ([`crate::interrupt`]).
 
-use crate::convert::{finite, mat_to_py, positive, slice_to_py, vector};
+use crate::convert::{arg, finite, mat_to_py, positive, slice_to_py, vector};
 use crate::errors::{ctrl_error, factory_error, value_error, IntoPyResult};
 use crate::interrupt::interruptible;
 use crate::params::PyParams;
@@ -11,6 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quad_ctrl::estimation::{self, MeasurementSet};
 use quad_ctrl::factory::FactoryError;
+use quad_ctrl::sim::DIVERGENCE_RADIUS;
 use quad_ctrl::studies::bound::{ultimate_bound_with, BoundSettings};
 use quad_ctrl::CtrlError;
 use quad_dyn::Quadrotor;
@@ -70,11 +71,11 @@ pub struct PyBoundResult {
 pub fn ultimate_bound(
     py: Python<'_>,
     controller: &str,
-    sigmas: Vec<f64>,
-    duration: f64,
-    seed: i128,
+    #[pyo3(from_py_with = arg::sigmas)] sigmas: Vec<f64>,
+    #[pyo3(from_py_with = arg::duration)] duration: f64,
+    #[pyo3(from_py_with = arg::seed)] seed: i128,
     hover: Option<&Bound<'_, PyAny>>,
-    settle: f64,
+    #[pyo3(from_py_with = arg::settle)] settle: f64,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyBoundResult> {
     let mut s = BoundSettings {
@@ -90,6 +91,13 @@ pub fn ultimate_bound(
     };
     if let Some(h) = hover.filter(|h| !h.is_none()) {
         s.hover = vector::<3>("hover", h)?;
+        if s.hover.norm() > DIVERGENCE_RADIUS {
+            return Err(value_error(format!(
+                "`hover` must be within {DIVERGENCE_RADIUS} m of the origin (the divergence \
+                 radius of a run), got {:?}",
+                s.hover.as_slice()
+            )));
+        }
     }
     if !sigmas.iter().all(|v| v.is_finite() && *v >= 0.0) || sigmas.is_empty() {
         return Err(value_error(

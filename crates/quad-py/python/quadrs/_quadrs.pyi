@@ -2,7 +2,7 @@
 by python_tests/test_stubs.py)."""
 
 from os import PathLike
-from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Iterable, List, Literal, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -49,7 +49,8 @@ class DimensionError(ConfigError):
     """An array argument of the wrong shape."""
 
 class SizeLimitError(ConfigError, MemoryError):
-    """A size taken from the input (a log, a sweep, a worker count) over a stated limit."""
+    """A size taken from the input (a log, a sweep, a worker count) over a stated limit,
+    refused before anything is allocated."""
 
 class SolverError(QuadrsError, RuntimeError):
     """A numerical computation failed on valid input (Riccati, Lyapunov, QP setup, ...)."""
@@ -167,8 +168,10 @@ class SimResult:
     @property
     def diverged(self) -> bool: ...
     def to_dict(self) -> Dict[str, Any]: ...
-    def save_npz(self, path: Union[str, "PathLike[str]"]) -> None: ...
-    def save_csv(self, path: Union[str, "PathLike[str]"]) -> None: ...
+    def save_npz(self, path: Union[str, "PathLike[str]"]) -> None:
+        """numpy.savez of every array; OSError if the path cannot be written."""
+    def save_csv(self, path: Union[str, "PathLike[str]"]) -> None:
+        """One CSV row per control step; OSError if the path cannot be written."""
     def __len__(self) -> int: ...
 
 def dynamics(
@@ -218,10 +221,12 @@ def simulate(
     """
 
 def simulate_many(
-    configs: Sequence[Mapping[str, Any]], workers: Optional[int] = None
+    configs: Iterable[Mapping[str, Any]], workers: Optional[int] = None
 ) -> List[SimResult]:
     """Run many simulate() configurations in parallel (at most 256 workers), results in
-    order; Ctrl-C cancels the remaining runs."""
+    order; Ctrl-C cancels the remaining runs. SizeLimitError beyond 256 workers or 8 GiB
+    for the whole call (logs, their numpy copies, 8 kB a run, and the controllers alive at
+    once: an MPC takes 100 kB per horizon step)."""
 
 def available_controllers() -> List[str]:
     """Controller names this build can run."""
@@ -315,7 +320,9 @@ class Mpc:
     ) -> _F64:
         """Rotor thrusts (4,) N for the true state x (12,) at t (s); GIL released. With
         offset_free=True the wind UKF is fed `measurement` (12,; default x) and
-        `last_input` (4,) N (default: the last command)."""
+        `last_input` (4,) N (default: the last command). A long step (horizon x iteration
+        limits beyond the defaults at N = 200) runs on a worker thread and stops on
+        Ctrl-C."""
     @property
     def disturbance(self) -> _F64:
         """(3,) N force held over the prediction (the UKF's estimate when offset-free)."""
@@ -396,7 +403,7 @@ class BoundResult:
 
 def ultimate_bound(
     controller: str,
-    sigmas: Sequence[float],
+    sigmas: ArrayLike,
     duration: float = 60.0,
     seed: int = 0,
     hover: Optional[ArrayLike] = None,
