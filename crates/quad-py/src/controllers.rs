@@ -6,9 +6,9 @@
 //! `simulate`, so a keyword means the same thing in both; the constructor arguments
 //! (`dt`, `reference`, `params`) make the [`Setup`] the defaults are taken from.
 
-use crate::convert::{finite, mat_to_py, positive, vec_to_py, vector};
-use crate::errors::IntoPyResult;
-use crate::interrupt::guarded;
+use crate::convert::{arg, finite, mat_to_py, positive, vec_to_py, vector};
+use crate::errors::{internal_error, IntoPyResult};
+use crate::interrupt::{guarded, interruptible, lock};
 use crate::params::PyParams;
 use crate::sim::{options_from_dict, reference_arg};
 use numpy::{PyArray1, PyArray2};
@@ -17,12 +17,13 @@ use pyo3::types::PyDict;
 use quad_ctrl::control::andi::Andi;
 use quad_ctrl::control::lqr::Lqr;
 use quad_ctrl::control::mpc::fast::{DeclineReason, FastOutcome};
-use quad_ctrl::control::mpc::Mpc;
+use quad_ctrl::control::mpc::{Mpc, MpcSettings};
 use quad_ctrl::control::ndi::Ndi;
 use quad_ctrl::estimation::{MeasurementSet, WindUkf, WindUkfSettings};
 use quad_ctrl::factory::{ControllerKind, ControllerSpec, OptValue, Options, Setup};
-use quad_ctrl::{Controller, Observation};
+use quad_ctrl::{Controller, CtrlError, Observation};
 use quad_dyn::{AnyReference, Input, Quadrotor, State, NU, NX};
+use std::sync::{Arc, Mutex};
 
 fn model(params: Option<PyRef<'_, PyParams>>) -> PyResult<Quadrotor> {
     Quadrotor::new(PyParams::or_default(params)).py()
@@ -97,7 +98,7 @@ impl PyLqr {
         text_signature = "(dt=0.02, reference='figure8', params=None, q=None, r=None)"
     )]
     fn new(
-        dt: f64,
+        #[pyo3(from_py_with = arg::dt)] dt: f64,
         reference: Option<&Bound<'_, PyAny>>,
         params: Option<PyRef<'_, PyParams>>,
         q: Option<&Bound<'_, PyAny>>,
@@ -130,7 +131,7 @@ impl PyLqr {
         &mut self,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
-        t: f64,
+        #[pyo3(from_py_with = arg::t)] t: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         control_true_state(py, &mut self.inner, x, t)
     }
@@ -167,7 +168,7 @@ impl PyNdi {
         text_signature = "(dt=0.02, reference='figure8', params=None, **gains)"
     )]
     fn new(
-        dt: f64,
+        #[pyo3(from_py_with = arg::dt)] dt: f64,
         reference: Option<&Bound<'_, PyAny>>,
         params: Option<PyRef<'_, PyParams>>,
         gains: Option<&Bound<'_, PyDict>>,
@@ -187,7 +188,7 @@ impl PyNdi {
         &mut self,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
-        t: f64,
+        #[pyo3(from_py_with = arg::t)] t: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         control_true_state(py, &mut self.inner, x, t)
     }
@@ -213,7 +214,7 @@ impl PyAndi {
         text_signature = "(dt=0.02, reference='figure8', params=None, measurement='full', wind_compensation=True, **gains)"
     )]
     fn new(
-        dt: f64,
+        #[pyo3(from_py_with = arg::dt)] dt: f64,
         reference: Option<&Bound<'_, PyAny>>,
         params: Option<PyRef<'_, PyParams>>,
         measurement: &str,
@@ -242,7 +243,7 @@ impl PyAndi {
         &mut self,
         py: Python<'py>,
         y: &Bound<'py, PyAny>,
-        t: f64,
+        #[pyo3(from_py_with = arg::t)] t: f64,
         last_input: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let y: State = vector::<NX>("y", y)?;
@@ -275,9 +276,46 @@ impl PyAndi {
 
 /// Constrained linear MPC (report ch. 4): a certified fast path ahead of Clarabel, the
 /// QP built once.
-#[pyclass(name = "Mpc", module = "quadrs._quadrs")]
+///
+/// Construction runs on a worker thread ([`interruptible`]: at `horizon` = 10 000 it
+/// takes 0.6 s and 0.6 GB). A step runs inline (GIL released) while its work bound is
+/// at most [`INLINE_STEP_WORK`]; beyond, on a worker thread, interruptibly. The MPC sits
+/// behind a mutex so that the step of an interrupted call, which finishes on its worker,
+/// is waited for (with Ctrl-C checked) by the next call instead of racing it.
+#[pyclass(name = "Mpc", module = "quadrs._quadrs", frozen)]
 pub struct PyMpc {
-    inner: Mpc,
+    inner: Arc<Mutex<Mpc>>,
+    /// Whether a step runs on a worker thread ([`step_is_long`]).
+    long_steps: bool,
+}
+
+/// A bound on the work of one MPC step, `horizon x (max_iter + admm_max_iter)`: each
+/// Clarabel iteration and each ADMM iteration costs time linear in the horizon.
+pub fn step_work(s: &MpcSettings) -> u128 {
+    let admm = if s.fast_path {
+        s.fast.admm_max_iter as u128
+    } else {
+        0
+    };
+    (s.horizon as u128) * (u128::from(s.max_iter) + admm)
+}
+
+/// Largest [`step_work`] of a step run inline: the defaults (100 Clarabel and 200 ADMM
+/// iterations) at horizon 200, the longest horizon the README times. Measured on the
+/// 2-core machine: the slowest of 30 random cold steps (positions to 50 m, speeds to
+/// 20 m/s) took 0.16 s at N = 200; at N = 1000, 1.1 s, and at N = 10 000, 20 s (Clarabel
+/// at its 100-iteration limit), which is why longer steps run interruptibly.
+pub const INLINE_STEP_WORK: u128 = 200 * (100 + 200);
+
+/// Whether a step with settings `s` runs on a worker thread.
+pub fn step_is_long(s: &MpcSettings) -> bool {
+    step_work(s) > INLINE_STEP_WORK
+}
+
+impl PyMpc {
+    fn lock<'a>(&'a self, py: Python<'_>) -> PyResult<std::sync::MutexGuard<'a, Mpc>> {
+        lock(py, &self.inner)
+    }
 }
 
 #[pymethods]
@@ -289,8 +327,8 @@ impl PyMpc {
     )]
     fn new(
         py: Python<'_>,
-        horizon: i64,
-        dt: f64,
+        #[pyo3(from_py_with = arg::horizon)] horizon: i64,
+        #[pyo3(from_py_with = arg::dt)] dt: f64,
         state_constraints: bool,
         reference: Option<&Bound<'_, PyAny>>,
         params: Option<PyRef<'_, PyParams>>,
@@ -304,8 +342,12 @@ impl PyMpc {
             unreachable!("the factory returns the kind asked for")
         };
         let m = su.model().py()?;
-        let inner = guarded(py, || Mpc::new(m, su.reference, s))?.py()?;
-        Ok(Self { inner })
+        let reference = su.reference;
+        let inner = interruptible(py, move |_| Mpc::new(m, reference, s))?.py()?;
+        Ok(Self {
+            inner: Arc::new(Mutex::new(inner)),
+            long_steps: step_is_long(&s),
+        })
     }
 
     /// Rotor thrusts (4,) N for the true state `x` (12,) at time `t` (s), GIL released.
@@ -314,12 +356,13 @@ impl PyMpc {
     /// component; default `x`, a perfect sensor) and `last_input`, the thrusts applied
     /// over the last period (4,) N (default: this MPC's last command, which is what the
     /// plant applies within the rotor limits). Without it both are checked and unused.
+    /// A long step (a long horizon or high iteration limits) stops on Ctrl-C.
     #[pyo3(signature = (x, t, measurement=None, last_input=None))]
     fn control<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
-        t: f64,
+        #[pyo3(from_py_with = arg::t)] t: f64,
         measurement: Option<&Bound<'py, PyAny>>,
         last_input: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
@@ -328,40 +371,58 @@ impl PyMpc {
             Some(m) if !m.is_none() => vector::<NX>("measurement", m)?,
             _ => x,
         };
-        let obs = Observation {
-            state: x,
-            measurement: y,
-            last_input: input_or(last_input, self.inner.last_command())?,
+        let last_input = match last_input {
+            Some(u) if !u.is_none() => Some(vector::<NU>("last_input", u)?),
+            _ => None,
         };
         let t = time(t)?;
-        let inner = &mut self.inner;
-        let u = guarded(py, || inner.step(t, &obs))?.py()?;
+        let step = move |m: &mut Mpc| -> Result<Input, CtrlError> {
+            let obs = Observation {
+                state: x,
+                measurement: y,
+                last_input: last_input.unwrap_or_else(|| m.last_command()),
+            };
+            m.step(t, &obs)
+        };
+        let u = if self.long_steps {
+            let shared = Arc::clone(&self.inner);
+            interruptible(py, move |_| {
+                // Poisoned only by a panic in an earlier step (then `None`).
+                shared.lock().ok().map(|mut m| step(&mut m))
+            })?
+            .ok_or_else(|| internal_error("internal error in quadrs (please report): an earlier call panicked and left this Mpc unusable; build a new one"))?
+        } else {
+            let mut guard = self.lock(py)?;
+            let m: &mut Mpc = &mut guard;
+            guarded(py, || step(m))?
+        }
+        .py()?;
         Ok(vec_to_py(py, &u))
     }
 
     /// The external force (3,) N held over the prediction: the UKF's estimate with
     /// `offset_free=True`, else zero.
     #[getter]
-    fn disturbance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_to_py(py, &self.inner.disturbance())
+    fn disturbance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(vec_to_py(py, &self.lock(py)?.disturbance()))
     }
 
     /// Wall time of the last QP solve (s).
     #[getter]
-    fn last_solve_time(&self) -> f64 {
-        self.inner.last_solve_time()
+    fn last_solve_time(&self, py: Python<'_>) -> PyResult<f64> {
+        Ok(self.lock(py)?.last_solve_time())
     }
 
     /// What the last step applied: "not_run", "solved", "fallback_shifted", "fallback_lqr".
     #[getter]
-    fn last_status(&self) -> &'static str {
-        self.inner.last_status().as_str()
+    fn last_status(&self, py: Python<'_>) -> PyResult<&'static str> {
+        Ok(self.lock(py)?.last_status().as_str())
     }
 
     /// Step counters: solved, fallback_shifted, fallback_lqr and failed solves by cause.
     #[getter]
     fn status_counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let c = self.inner.status_counts();
+        let c = self.lock(py)?.status_counts();
         count_dict(
             py,
             &[
@@ -383,7 +444,7 @@ impl PyMpc {
     /// guess came from the ADMM predictor (cold starts).
     #[getter]
     fn path_counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let c = self.inner.path_counts();
+        let c = self.lock(py)?.path_counts();
         count_dict(
             py,
             &[
@@ -397,8 +458,8 @@ impl PyMpc {
 
     /// Which path answered the last step: "none", "unconstrained", "active_set", "clarabel".
     #[getter]
-    fn last_path(&self) -> &'static str {
-        self.inner.last_path().as_str()
+    fn last_path(&self, py: Python<'_>) -> PyResult<&'static str> {
+        Ok(self.lock(py)?.last_path().as_str())
     }
 
     /// What the fast path answered at the last step, or None (no step yet, or the fast
@@ -408,7 +469,7 @@ impl PyMpc {
     /// "reason": "too_many_active" | "no_certificate" | "degenerate" | "non_finite"}.
     #[getter]
     fn last_fast_outcome<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let Some(out) = self.inner.last_fast_outcome() else {
+        let Some(out) = self.lock(py)?.last_fast_outcome() else {
             return Ok(None);
         };
         let d = PyDict::new(py);
@@ -442,13 +503,14 @@ impl PyMpc {
 
     /// Prediction horizon (steps).
     #[getter]
-    fn horizon(&self) -> usize {
-        self.inner.settings().horizon
+    fn horizon(&self, py: Python<'_>) -> PyResult<usize> {
+        Ok(self.lock(py)?.settings().horizon)
     }
 
     /// Forget the plan and the counters.
-    fn reset(&mut self) {
-        self.inner.reset();
+    fn reset(&self, py: Python<'_>) -> PyResult<()> {
+        self.lock(py)?.reset();
+        Ok(())
     }
 }
 
@@ -463,7 +525,7 @@ impl PyWindUkf {
     #[new]
     #[pyo3(signature = (dt=0.02, measurement="full", params=None, x0=None))]
     fn new(
-        dt: f64,
+        #[pyo3(from_py_with = arg::dt)] dt: f64,
         measurement: &str,
         params: Option<PyRef<'_, PyParams>>,
         x0: Option<&Bound<'_, PyAny>>,
@@ -485,7 +547,11 @@ impl PyWindUkf {
 
     /// Propagate over `dt` (s, default: the filter's period) with thrusts `u` (4,) N held.
     #[pyo3(signature = (u, dt=None))]
-    fn predict(&mut self, u: &Bound<'_, PyAny>, dt: Option<f64>) -> PyResult<()> {
+    fn predict(
+        &mut self,
+        u: &Bound<'_, PyAny>,
+        #[pyo3(from_py_with = arg::opt_dt)] dt: Option<f64>,
+    ) -> PyResult<()> {
         let u: Input = vector::<NU>("u", u)?;
         match dt {
             None => self.inner.predict(&u).py(),

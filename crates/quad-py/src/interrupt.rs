@@ -9,12 +9,16 @@
 //!
 //! [`guarded`] is the last line: a Rust panic in the work becomes `quadrs.InternalError`
 //! instead of crossing into Python. No known path reaches it.
+//!
+//! [`lock`] takes the lock of an object whose interrupted call may still run on its
+//! worker, waiting for it with signals checked (Ctrl-C stays prompt).
 
 use crate::errors::internal_error;
 use pyo3::prelude::*;
 use quad_ctrl::sim::Cancel;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::mpsc::{self, RecvTimeoutError};
+use std::sync::{Mutex, MutexGuard, TryLockError};
 use std::time::Duration;
 
 /// Interval between two signal checks of a waiting call.
@@ -79,6 +83,27 @@ pub fn interruptible<T: Send + 'static>(
                 return Err(internal_error(
                     "internal error in quadrs: the worker vanished",
                 ))
+            }
+        }
+    }
+}
+
+/// Lock `m`, waiting (GIL released, signals checked every millisecond) while a worker
+/// holds it, e.g. the step of an interrupted call that is still running. A lock left
+/// poisoned by a panic is an `InternalError`.
+pub fn lock<'a, T>(py: Python<'_>, m: &'a Mutex<T>) -> PyResult<MutexGuard<'a, T>> {
+    loop {
+        match m.try_lock() {
+            Ok(g) => return Ok(g),
+            Err(TryLockError::Poisoned(_)) => {
+                return Err(internal_error(
+                    "internal error in quadrs (please report): an earlier call panicked \
+                     and left this object unusable; build a new one",
+                ))
+            }
+            Err(TryLockError::WouldBlock) => {
+                py.detach(|| std::thread::sleep(Duration::from_millis(1)));
+                py.check_signals()?;
             }
         }
     }
