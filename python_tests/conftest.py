@@ -30,11 +30,3 @@ def random_state(rng, scale=1.0):
     x[9:12] = rng.uniform(-2, 2, 3) * scale
     return x
 
-
-def needs(controller):
-    """Mark a test as needing `controller`. Every controller of the contract is part of
-    this build, so a missing one is a failure (an error at collection), never a skip that
-    could hide a regression."""
-    if controller not in quadrs.available_controllers():
-        raise RuntimeError(f"controller '{controller}' is missing from this build of quadrs")
-    return lambda test: test

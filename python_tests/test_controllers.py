@@ -8,7 +8,6 @@ import pytest
 
 import quadrs
 
-from conftest import needs
 
 PLANT_DT = 1e-3
 
@@ -36,20 +35,17 @@ def python_loop(step, n_ctrl, x0=None, rate=50.0):
 
 
 # ---------------------------------------------------------------- S1 targets
-@needs("lqr")
 def test_lqr_beats_the_report_on_s1():
     r = quadrs.simulate("lqr")
     assert np.all(r.mse < [6.60, 4.59, 7.41]), r.mse
     assert r.wind_est is None and not r.diverged
 
 
-@needs("ndi")
 def test_ndi_beats_table_5_1_on_s1():
     r = quadrs.simulate("ndi")
     assert np.all(r.mse < [0.419, 0.241, 0.933]), r.mse
 
 
-@needs("andi")
 def test_andi_targets_on_s1():
     ndi = quadrs.simulate("ndi")
     r = quadrs.simulate("andi")
@@ -62,7 +58,6 @@ def test_andi_targets_on_s1():
     assert math.sqrt(np.mean(err**2)) == pytest.approx(r.metrics["wind_est_rms"], rel=1e-9)
 
 
-@needs("mpc")
 def test_mpc_short_run_with_and_without_the_vz_bound():
     kw = dict(duration=4.0, horizon=10, wind="sine")
     on = quadrs.simulate("mpc", state_constraints=True, **kw)
@@ -73,7 +68,6 @@ def test_mpc_short_run_with_and_without_the_vz_bound():
 
 
 # ------------------------------------------- objects == simulate, bit for bit
-@needs("lqr")
 def test_lqr_object_loop_equals_simulate():
     n = 150
     ctrl = quadrs.Lqr()
@@ -84,7 +78,6 @@ def test_lqr_object_loop_equals_simulate():
     assert ctrl.gain.shape == (4, 12) and ctrl.cost_to_go.shape == (12, 12)
 
 
-@needs("ndi")
 def test_ndi_object_loop_equals_simulate():
     n = 150
     ctrl = quadrs.Ndi()
@@ -94,7 +87,6 @@ def test_ndi_object_loop_equals_simulate():
     np.testing.assert_array_equal(r.u, us)
 
 
-@needs("andi")
 def test_andi_object_loop_equals_simulate_without_sensor_noise():
     n = 100
     ctrl = quadrs.Andi()
@@ -105,7 +97,6 @@ def test_andi_object_loop_equals_simulate_without_sensor_noise():
     assert ctrl.wind_estimate.shape == (3,) and ctrl.state_estimate.shape == (12,)
 
 
-@needs("mpc")
 def test_mpc_object_loop_equals_simulate():
     n = 40
     ctrl = quadrs.Mpc(horizon=10)
@@ -116,7 +107,6 @@ def test_mpc_object_loop_equals_simulate():
 
 
 # ---------------------------------------------------------------- MPC contract
-@needs("mpc")
 def test_mpc_contract():
     mpc = quadrs.Mpc(horizon=12, dt=0.02, state_constraints=True, reference="figure8")
     assert mpc.horizon == 12 and mpc.last_status == "not_run"
@@ -134,8 +124,6 @@ def test_mpc_contract():
     np.testing.assert_allclose(hover.control(x, 0.0), 0.5 * 9.81 / 4, rtol=1e-6)
 
 
-@needs("mpc")
-@needs("lqr")
 def test_unconstrained_mpc_first_move_is_the_lqr_move():
     """DARE terminal cost: with no constraint active the MPC's first move is the LQR move."""
     ref = (0.0, 0.0, 5.0)
@@ -151,7 +139,6 @@ def test_unconstrained_mpc_first_move_is_the_lqr_move():
         np.testing.assert_allclose(mpc.control(x, 0.0), lqr.control(x, 0.0), rtol=1e-6, atol=1e-8)
 
 
-@needs("mpc")
 @pytest.mark.parametrize(
     "kwargs, match",
     [
@@ -172,8 +159,6 @@ def test_mpc_bad_construction(kwargs, match):
 
 @pytest.mark.parametrize("cls", ["Lqr", "Ndi", "Mpc"])
 def test_non_finite_state_is_a_value_error(cls):
-    if cls.lower() not in quadrs.available_controllers():
-        pytest.skip("not available")
     ctrl = getattr(quadrs, cls)(**({"horizon": 5} if cls == "Mpc" else {}))
     x = np.zeros(12)
     x[4] = math.nan
@@ -185,7 +170,6 @@ def test_non_finite_state_is_a_value_error(cls):
         ctrl.control(np.zeros(11), 0.0)
 
 
-@needs("andi")
 def test_andi_bad_input():
     with pytest.raises(ValueError, match="measurement"):
         quadrs.Andi(measurement="gps")
@@ -244,7 +228,6 @@ def test_observability_rank():
         quadrs.observability_rank("gps")
 
 
-@needs("mpc")
 def test_mpc_fast_path_counts_and_agreement_with_clarabel():
     """Issue 5: path counts are exposed, and the fast path changes who solves, not the
     answer: a closed loop with it equals one with Clarabel on every step (to 1e-6 m)."""
@@ -271,7 +254,6 @@ def test_mpc_fast_path_counts_and_agreement_with_clarabel():
         quadrs.simulate("mpc", duration=1.0, fast_path="yes")
 
 
-@needs("mpc")
 def test_mpc_cold_start_with_many_active_bounds_is_answered_by_the_fast_path():
     """Issue 5: the first step of S1 at a long horizon (at rest, the reference climbing
     away; about 200 bounds active at N = 200) is certified by the fast path with the
@@ -290,7 +272,6 @@ def test_mpc_cold_start_with_many_active_bounds_is_answered_by_the_fast_path():
     np.testing.assert_allclose(u, u_ref, rtol=1e-6, atol=1e-9)
 
 
-@needs("mpc")
 def test_mpc_admm_options_are_checked_and_turn_the_predictor_off():
     """admm_max_iter=0 turns the ADMM predictor off: the same cold start then goes to
     Clarabel, with the fast path's reason; a bad admm_sigma is a ValueError."""
@@ -303,7 +284,6 @@ def test_mpc_admm_options_are_checked_and_turn_the_predictor_off():
             quadrs.Mpc(horizon=20, admm_sigma=bad)
 
 
-@needs("mpc")
 def test_offset_free_mpc_removes_the_wind_offset():
     """offset_free=True puts the wind UKF's force estimate into the MPC's prediction: on
     S1 the x error, which is the uncompensated sine wind without it, drops by far more

@@ -1,8 +1,8 @@
 """quadrs.plot on synthetic results built here with numpy (independent of the bindings).
 
 plot.py imports nothing from the extension, so it is loaded straight from the source
-tree: these tests check the code in the tree (not an older installed copy) and need
-only numpy + matplotlib.
+tree: these tests check the code in the tree (not an older installed copy). The last
+section plots real runs of the installed module.
 """
 
 import importlib.util
@@ -235,24 +235,27 @@ def test_bad_bound_results():
         qp.plot_ultimate_bound(object())
 
 
-# ------------------------------------------- with the bindings (from branch py) --
+# ------------------------------------------------------------ with the bindings --
+# The installed module is part of every run of the suite (scripts/test_all.sh): a
+# missing one, or a missing function, fails here instead of skipping.
 
 
 @pytest.fixture(scope="module")
 def quadrs_mod():
-    return pytest.importorskip("quadrs")
+    import quadrs
+
+    return quadrs
 
 
 @pytest.fixture(scope="module")
 def run(quadrs_mod):
-    name = "andi" if "andi" in quadrs_mod.available_controllers() else "open_loop"
-    return quadrs_mod.simulate(name, duration=6.0)
+    r = quadrs_mod.simulate("andi", duration=6.0)
+    assert r.wind_est is not None  # ANDI estimates the wind: plot_wind has data
+    return r
 
 
 @pytest.mark.parametrize("fn", RUN_PLOTS, ids=lambda f: f.__name__)
 def test_plot_a_real_run(quadrs_mod, run, fn, tmp_path):
-    if fn is qp.plot_wind and run.wind_est is None:
-        pytest.skip("needs an estimating controller")
     _save(fn(run), tmp_path / f"{fn.__name__}.png")
     _save(fn(run.to_dict()), tmp_path / f"{fn.__name__}_dict.png")
 
@@ -263,8 +266,6 @@ def test_plot_wind_without_estimate(quadrs_mod):
 
 
 def test_plot_real_ultimate_bound(quadrs_mod, tmp_path):
-    if not hasattr(quadrs_mod, "ultimate_bound"):
-        pytest.skip("this build has no ultimate_bound")
     b = quadrs_mod.ultimate_bound("lqr", [0.005, 0.02], duration=6.0, settle=2.0)
     _save(qp.plot_ultimate_bound(b), tmp_path / "b.png")
 
@@ -278,8 +279,6 @@ def test_plot_all_names():
 def test_ultimate_bound_lqr_matches_linear_theory(quadrs_mod):
     """For the LQR, mean V agrees with trace(P S) within a few tens of percent, and V
     scales with sigma^2."""
-    if not hasattr(quadrs_mod, "ultimate_bound"):
-        pytest.skip("this build has no ultimate_bound")
     b = quadrs_mod.ultimate_bound("lqr", [0.01, 0.04], duration=30.0)
     assert b.bound.shape == b.mean_v.shape == b.predicted.shape == (2,)
     np.testing.assert_allclose(b.mean_v, b.predicted, rtol=0.35)

@@ -1,7 +1,7 @@
 """examples/report.py end to end (subprocess).
 
-`test_report_with_quadrs` runs the real bindings with a short duration (skipped if
-`quadrs` cannot be imported). The tests below it run the script against a stand-in
+`test_report_with_quadrs` runs the real bindings with a short duration, and nothing
+may be skipped there. The tests below it run the script against a stand-in
 `quadrs` package written here (numpy only), to check the skip notes for controllers
 and functions a build does not have, and the argument checks.
 """
@@ -61,20 +61,22 @@ def check_figures(out, js):
 
 
 def test_report_with_quadrs(tmp_path):
-    quadrs = pytest.importorskip("quadrs")
+    """With the real bindings nothing is skipped: every run has its metrics and figures,
+    every controller its ultimate bound."""
     out = tmp_path / "rep"
     run_report(out, "--duration", "2", "--bound-duration", "6", "--bound-points", "2",
                "--horizon", "10", "--dpi", "40")
     md, js = check_tables(out)
     check_figures(out, js)
     assert "not comparable" in md  # 2 s runs
-    names = quadrs.available_controllers() if hasattr(quadrs, "available_controllers") else []
-    if "lqr" in names:
-        assert js["runs"]["lqr"]["metrics"] is not None, js["runs"]["lqr"]["note"]
-        if hasattr(quadrs, "ultimate_bound"):
-            b = js["ultimate_bound"]["lqr"]["result"]
-            assert b is not None, js["ultimate_bound"]["lqr"]["note"]
-            assert len(b["sigma"]) == 2 and (out / "ultimate_bound_lqr.png").stat().st_size > 1000
+    for key, run in js["runs"].items():
+        assert run["metrics"] is not None, (key, run["note"])
+    assert (out / "andi_wind.png").stat().st_size > 1000
+    assert js["ultimate_bound"], "no ultimate-bound sweep"
+    for ctrl, b in js["ultimate_bound"].items():
+        assert b["result"] is not None, (ctrl, b["note"])
+        assert len(b["result"]["sigma"]) == 2
+        assert (out / f"ultimate_bound_{ctrl}.png").stat().st_size > 1000
 
 
 # ------------------------------------------------------- stand-in bindings --

@@ -10,7 +10,6 @@ import pytest
 
 import quadrs
 
-from conftest import needs
 
 ARRAYS = ["t", "x", "x_ref", "u", "rpm", "wind", "saturated", "compute_time", "mse"]
 
@@ -149,18 +148,11 @@ def test_bad_input_raises_value_error(kwargs, match):
         quadrs.simulate(ctrl, **kwargs)
 
 
-def test_unavailable_controllers_say_so():
-    """A known controller that this build cannot construct names itself in the error
-    (every one is wired today; the check stays for builds where one is not)."""
-    for name in {"lqr", "ndi", "andi", "mpc"} - set(quadrs.available_controllers()):
-        with pytest.raises(ValueError, match=f"controller '{name}' is not available"):
-            quadrs.simulate(name, duration=1.0)
-
-
 def test_available_controllers():
+    """Every controller of the contract is in every build, in documentation order, and
+    each flies."""
     av = quadrs.available_controllers()
-    assert "open_loop" in av
-    assert set(av) <= {"lqr", "ndi", "andi", "mpc", "open_loop"}
+    assert av == ["lqr", "ndi", "andi", "mpc", "open_loop"]
     for name in av:
         r = quadrs.simulate(name, duration=0.2, **({"horizon": 3} if name == "mpc" else {}))
         assert len(r) == 10 and r.controller == name

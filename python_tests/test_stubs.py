@@ -186,9 +186,8 @@ def test_setters_in_stub_are_writable_at_runtime():
                     setattr(obj, name, value)
 
 
-def test_stubtest_if_available():
-    """mypy.stubtest when mypy is installed (not a dependency of the test command)."""
-    pytest.importorskip("mypy")
+def test_stubtest():
+    """mypy.stubtest (scripts/test_all.sh installs mypy: a missing one fails here)."""
     import subprocess
     import sys
 
