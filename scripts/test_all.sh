@@ -4,7 +4,8 @@
 #   bash scripts/test_all.sh
 #
 # 1. creates its own virtualenv (.venv, or $QUADRS_VENV) and installs the test tools
-#    from PyPI (maturin, numpy, pytest, matplotlib, mypy for stubtest);
+#    from PyPI (maturin, numpy, pytest, matplotlib, mypy for stubtest, hypothesis for
+#    the fuzz of the public surface);
 # 2. builds and installs the Python module exactly as a user does,
 #    `pip install ./crates/quad-py` (maturin backend, release build);
 # 3. runs `cargo test --workspace` (all members, quad-py included);
@@ -23,7 +24,7 @@ if [ ! -x "$VENV/bin/python" ]; then
     "$PYTHON" -m venv "$VENV"
 fi
 VPY=$VENV/bin/python
-"$VPY" -m pip install --quiet "maturin>=1.9.4,<2" numpy pytest matplotlib mypy
+"$VPY" -m pip install --quiet "maturin>=1.9.4,<2" numpy pytest matplotlib mypy hypothesis
 
 step "build + install the module: pip install ./crates/quad-py"
 # An in-tree extension left by `maturin develop` would shadow the fresh build.
