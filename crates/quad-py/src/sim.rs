@@ -87,6 +87,9 @@ pub fn controller_bytes(spec: &RunSpec) -> u128 {
     }
 }
 
+/// Rows of `save_csv` written between two signal checks (about 12 MB).
+const CSV_ROWS_PER_CHUNK: usize = 20_000;
+
 /// Configurations parsed between two signal checks of `simulate_many` (parsing a
 /// million of them takes seconds).
 const CONFIGS_PER_SIGNAL_CHECK: usize = 1000;
@@ -470,12 +473,30 @@ impl PySimResult {
     /// Save the log as CSV, one row per control step: t, x0..x11, xref0..xref11,
     /// u1..u4 (N), rpm1..rpm4, wind_x..wind_z (N), [west_x..west_z (N)], saturated,
     /// compute_time (s). A path that cannot be written is an `OSError`.
+    ///
+    /// Written in chunks of [`CSV_ROWS_PER_CHUNK`] rows with the GIL released and signals
+    /// checked in between: the memory stays small for any log (a whole 2 GiB log as one
+    /// string would take 4 GB), and Ctrl-C stops it (the partial file is removed).
     fn save_csv(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         check_path(&path)?;
-        let text = py.detach(|| self.csv_text());
-        std::fs::File::create(&path)
-            .and_then(|mut f| f.write_all(text.as_bytes()))
-            .map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display())))
+        let os_err = |e: std::io::Error| {
+            pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display()))
+        };
+        let mut w = std::io::BufWriter::new(std::fs::File::create(&path).map_err(os_err)?);
+        let n = self.inner.log.t.len();
+        let mut written = w.write_all(self.csv_header().as_bytes());
+        let mut k = 0;
+        while written.is_ok() && k < n {
+            let end = (k + CSV_ROWS_PER_CHUNK).min(n);
+            written = py.detach(|| self.write_csv_rows(&mut w, k..end));
+            if let Err(e) = py.check_signals() {
+                drop(w);
+                let _ = std::fs::remove_file(&path);
+                return Err(e);
+            }
+            k = end;
+        }
+        written.and_then(|()| w.flush()).map_err(os_err)
     }
 
     fn __len__(&self) -> usize {
@@ -508,26 +529,35 @@ fn check_path(path: &std::path::Path) -> PyResult<()> {
 }
 
 impl PySimResult {
-    fn csv_text(&self) -> String {
-        let log = &self.inner.log;
-        let mut s = String::with_capacity(log.t.len() * 600 + 400);
+    /// The CSV header line (with its newline).
+    fn csv_header(&self) -> String {
         let mut head: Vec<String> = vec!["t".into()];
         head.extend((0..NX).map(|i| format!("x{i}")));
         head.extend((0..NX).map(|i| format!("xref{i}")));
         head.extend((1..=4).map(|i| format!("u{i}")));
         head.extend((1..=4).map(|i| format!("rpm{i}")));
         head.extend(["wind_x", "wind_y", "wind_z"].map(String::from));
-        if log.wind_est.is_some() {
+        if self.inner.log.wind_est.is_some() {
             head.extend(["west_x", "west_y", "west_z"].map(String::from));
         }
         head.extend(["saturated", "compute_time"].map(String::from));
-        s.push_str(&head.join(","));
-        s.push('\n');
-        for k in 0..log.t.len() {
-            let _ = write!(s, "{:e}", log.t[k]);
+        head.join(",") + "\n"
+    }
+
+    /// Write the CSV rows `rows` of the log.
+    fn write_csv_rows(
+        &self,
+        w: &mut impl std::io::Write,
+        rows: std::ops::Range<usize>,
+    ) -> std::io::Result<()> {
+        let log = &self.inner.log;
+        let mut line = String::with_capacity(800);
+        for k in rows {
+            line.clear();
+            let _ = write!(line, "{:e}", log.t[k]);
             let mut push = |v: &[f64]| {
                 for x in v {
-                    let _ = write!(s, ",{x:e}");
+                    let _ = write!(line, ",{x:e}");
                 }
             };
             push(log.x[k].as_slice());
@@ -535,17 +565,18 @@ impl PySimResult {
             push(log.u[k].as_slice());
             push(log.rpm[k].as_slice());
             push(log.wind[k].as_slice());
-            if let Some(w) = &log.wind_est {
-                push(w[k].as_slice());
+            if let Some(wind_est) = &log.wind_est {
+                push(wind_est[k].as_slice());
             }
             let _ = writeln!(
-                s,
+                line,
                 ",{},{:e}",
                 u8::from(log.saturated[k]),
                 log.compute_time[k]
             );
+            w.write_all(line.as_bytes())?;
         }
-        s
+        Ok(())
     }
 }
 
