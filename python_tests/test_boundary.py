@@ -298,13 +298,18 @@ def test_quadrs_imports_without_matplotlib_and_plot_says_what_is_missing():
         """
         sys.modules["matplotlib"] = None  # hide matplotlib (import raises ImportError)
         r = quadrs.simulate("lqr", duration=0.2)
+        import inspect
         res = {"simulate": len(r), "attr": call(lambda: quadrs.plot),
                "from": call(lambda: __import__("quadrs.plot")),
-               "unknown": call(lambda: quadrs.plott)}
+               "unknown": call(lambda: quadrs.plott),
+               "in_dir": "plot" in dir(quadrs),
+               "getmembers": call(lambda: inspect.getmembers(quadrs))}
         print(json.dumps(res))
         """
     )
     assert out["simulate"] == 10
+    # dir() lists only what getattr can return: inspect.getmembers / help() keep working
+    assert out["in_dir"] is False and out["getmembers"]["exc"] is None, out
     for k in ("attr", "from"):
         assert "ImportError" in out[k]["mro"], out[k]
         assert "matplotlib" in out[k]["msg"] and "pip install" in out[k]["msg"], out[k]

@@ -21,8 +21,10 @@ Errors form one tree (every class is importable from ``quadrs``)::
     +-- SolverError(QuadrsError, RuntimeError)      a numerical failure on valid input
     +-- InternalError(QuadrsError, RuntimeError)    a Rust panic stopped at the boundary
 
-Long calls (``simulate``, ``simulate_many``, ``ultimate_bound``) run with the GIL
-released and stop on Ctrl-C with ``KeyboardInterrupt``.
+Long calls (``simulate``, ``simulate_many``, ``ultimate_bound``, building an ``Mpc``,
+a long ``Mpc.control`` step, ``SimResult.save_csv``) run with the GIL released and stop
+on Ctrl-C with ``KeyboardInterrupt``. Sizes taken from the input are checked against
+stated limits (README, "Errors and interrupts") before anything is allocated.
 """
 
 from typing import Any, List
@@ -93,5 +95,19 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'quadrs' has no attribute {name!r}")
 
 
+def _have_matplotlib() -> bool:
+    import importlib.util
+    import sys
+
+    if "matplotlib" in sys.modules:
+        return sys.modules["matplotlib"] is not None
+    try:
+        return importlib.util.find_spec("matplotlib") is not None
+    except (ImportError, ValueError):
+        return False
+
+
 def __dir__() -> List[str]:
-    return sorted(list(globals()) + ["plot"])
+    """The module's names, and ``plot`` when matplotlib can be imported: what ``dir()``
+    lists must be gettable (``inspect.getmembers``, ``help()``)."""
+    return sorted(list(globals()) + (["plot"] if _have_matplotlib() else []))
