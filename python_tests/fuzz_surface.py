@@ -116,6 +116,20 @@ class Obj:
         return "Obj()"
 
 
+class Overflowing:
+    """A number-like out of every range, whose repr is long and not ASCII (3-byte
+    characters: an error message that cuts it by bytes panics)."""
+
+    def __float__(self):
+        raise OverflowError("too large")
+
+    def __index__(self):
+        raise OverflowError("too large")
+
+    def __repr__(self) -> str:
+        return "\u20ac" * 30
+
+
 def real(classify: Callable[[float], str], ok: Tuple[float, ...], extreme: Tuple[float, ...] = (),
          optional: bool = False, ints: Tuple[int, ...] = ()) -> st.SearchStrategy:
     """A float argument: typical values, any float classified by `classify`, ints out of
@@ -123,7 +137,7 @@ def real(classify: Callable[[float], str], ok: Tuple[float, ...], extreme: Tuple
     parts = [
         (4, fixed("ok", *ok)),
         (3, st.floats(allow_nan=True, allow_infinity=True).map(lambda v: Arg(v, classify(v)))),
-        (1, st.sampled_from((BIG_INT, -BIG_INT)).map(lambda v: Arg(v, "bad"))),
+        (1, st.sampled_from((BIG_INT, -BIG_INT, Overflowing())).map(lambda v: Arg(v, "bad"))),
         (1, fixed("type", *WRONG_SCALAR, np.array([1.0, 2.0]), Obj())),
     ]
     if extreme:
@@ -255,7 +269,7 @@ def seed_arg() -> st.SearchStrategy:
     return mostly_ok(weighted(
         (4, fixed("ok", 0, 1, 12345, 2**64 - 1)),
         (1, st.integers(0, 2**64 - 1).map(lambda v: Arg(v, "ok"))),
-        (2, fixed("bad", -1, 2**64, 2**200, -(2**200))),
+        (2, fixed("bad", -1, 2**64, 2**200, -(2**200), Overflowing())),
         (1, fixed("type", 1.5, "1", None, [1])),
     ))
 
@@ -1343,7 +1357,8 @@ MPC = Stateful(
 
 def mpc_ctor() -> st.SearchStrategy:
     horizon = weighted((6, fixed("ok", 1, 3, 10, 30)), (1, fixed("ok", 1000, 10000)),
-                       (2, fixed("bad", 0, -1, 10001, 2**70)), (1, fixed("type", 2.5, "10", None)))
+                       (2, fixed("bad", 0, -1, 10001, 2**70, Overflowing())),
+                       (1, fixed("type", 2.5, "10", None)))
 
     def build(h, kw, opts, ex):
         return call_with("Mpc", quadrs.Mpc, {"horizon": h, **kw, **opts}, ex)

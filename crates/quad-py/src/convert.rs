@@ -183,8 +183,13 @@ where
                 .repr()
                 .map(|r| r.to_string())
                 .unwrap_or_else(|_| "?".into());
-            let shown = if text.len() > 40 {
-                format!("{}... ({} digits)", &text[..20], text.len())
+            // by characters, not bytes: a repr need not be ASCII
+            let n = text.chars().count();
+            let shown = if n > 40 {
+                format!(
+                    "{}... ({n} characters)",
+                    text.chars().take(20).collect::<String>()
+                )
             } else {
                 text
             };
