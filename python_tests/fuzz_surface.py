@@ -1356,7 +1356,8 @@ MPC = Stateful(
 
 
 def mpc_ctor() -> st.SearchStrategy:
-    horizon = weighted((6, fixed("ok", 1, 3, 10, 30)), (1, fixed("ok", 1000, 10000)),
+    # long horizons are rare: N = 10 000 takes 0.6 s to build
+    horizon = weighted((14, fixed("ok", 1, 3, 10, 30)), (1, fixed("ok", 1000, 10000)),
                        (2, fixed("bad", 0, -1, 10001, 2**70, Overflowing())),
                        (1, fixed("type", 2.5, "10", None)))
 
@@ -1522,7 +1523,10 @@ EXPLICIT["Mpc.control"] = [
 def run_group(group: str, scale: float = 1.0) -> Dict[str, Any]:
     rec = Recorder()
     report: Dict[str, Any] = {}
-    for name in sorted(n for n in ENTRIES if group_of(n) == group):
+    # entries with calls made to outlast the watchdog last: an interrupted MPC step
+    # finishes on its worker thread and would slow the entries after it
+    names = sorted((n for n in ENTRIES if group_of(n) == group), key=lambda n: (n in EXPLICIT, n))
+    for name in names:
         strategy_fn, examples = ENTRIES[name]
         n_examples = max(3, int(examples * scale))
         explicit_failure = None
