@@ -2,10 +2,10 @@
 //! `EnvelopeResult` it returns. Runs on rayon threads with the GIL released; Ctrl-C stops
 //! it ([`crate::interrupt`]).
 
-use crate::convert::{rows_to_py, slice_to_py, vector};
+use crate::convert::{arg, rows_to_py, slice_to_py, vector};
 use crate::errors::{factory_error, size_error, value_error};
 use crate::interrupt::interruptible;
-use crate::sim::{options_from_dict, workers_arg};
+use crate::sim::{options_from_dict, workers_arg, workers_py};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -159,24 +159,27 @@ pub fn envelope_py(
     py: Python<'_>,
     controller: &str,
     reference: Option<&Bound<'_, PyAny>>,
-    starts: i64,
+    #[pyo3(from_py_with = arg::starts)] starts: i128,
     corners: bool,
-    seed: i128,
-    duration: f64,
-    motor_tau: f64,
-    workers: Option<i64>,
+    #[pyo3(from_py_with = arg::seed)] seed: i128,
+    #[pyo3(from_py_with = arg::duration)] duration: f64,
+    #[pyo3(from_py_with = arg::motor_tau)] motor_tau: f64,
+    #[pyo3(from_py_with = workers_py)] workers: Option<i64>,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyEnvelopeResult> {
-    let starts = usize::try_from(starts)
-        .map_err(|_| value_error(format!("`starts` must be an integer >= 0, got {starts}")))?;
-    if starts > MAX_STARTS {
+    if starts < 0 {
+        return Err(value_error(format!(
+            "`starts` must be an integer >= 0, got {starts}"
+        )));
+    }
+    if starts > MAX_STARTS as i128 {
         return Err(size_error(format!(
             "`starts` = {starts} is over the limit of {MAX_STARTS} starts per study"
         )));
     }
     let s = EnvelopeSettings {
         reference: reference_of(reference)?,
-        starts,
+        starts: starts as usize,
         corners,
         seed: u64::try_from(seed).map_err(|_| {
             value_error(format!(

@@ -15,4 +15,4 @@ pub use log::{SimLog, SimResult};
 pub use metrics::Metrics;
 pub use monitor::{Loss, LossReason, MonitorSettings};
 pub use runner::{simulate, simulate_with, Cancel};
-pub use scenario::{Scenario, WindSpec};
+pub use scenario::{Scenario, WindSpec, DIVERGENCE_RADIUS};

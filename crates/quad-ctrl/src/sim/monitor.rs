@@ -140,7 +140,7 @@ impl Monitor {
 
     /// Check the state `x` against the reference `r` at one control instant.
     pub fn check(&mut self, x: &State, r: &RefPoint) -> Option<LossReason> {
-        if !x.iter().all(|v| v.is_finite()) || x.position().norm() > 1e4 {
+        if !x.iter().all(|v| v.is_finite()) || x.position().norm() > super::DIVERGENCE_RADIUS {
             return Some(LossReason::NonFinite);
         }
         let s = &self.settings;
