@@ -1,4 +1,4 @@
-//! Bindings of the model contract (issue 2): dynamics, RK4, figure-8, hover
+//! Bindings of the model: dynamics, RK4, figure-8, hover
 //! linearization and zero-order-hold discretization.
 
 use crate::convert::{
