@@ -27,6 +27,8 @@ use crate::linalg::lyapunov_discrete;
 use crate::sim::{simulate_with, Cancel, Scenario, WindSpec};
 use nalgebra::{SMatrix, Vector3};
 use quad_dyn::{discretize, linearize_hover, AnyReference, Hover, MatA, Quadrotor, State, NU, NX};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Settings of an ultimate-bound sweep.
 #[derive(Debug, Clone, PartialEq)]
@@ -97,36 +99,19 @@ fn controller_gain(
     Ok(k)
 }
 
-/// Run the sweep for controller `name` (`"lqr" | "ndi" | "andi" | "mpc"`) over `sigmas` (N).
-pub fn ultimate_bound(
-    name: &str,
-    sigmas: &[f64],
-    settings: &BoundSettings,
-) -> Result<BoundResult, FactoryError> {
-    ultimate_bound_with(name, sigmas, settings, &Cancel::never())
+/// What every sigma's run shares: the hover scenario, `P`, `A_cl` and `trace(P S)` per
+/// unit sigma squared.
+struct Prepared {
+    base: Scenario,
+    p: SMatrix<f64, NX, NX>,
+    a_cl: MatA,
+    tr_unit: f64,
 }
 
-/// [`ultimate_bound`], stopping with [`CtrlError::Interrupted`] when `cancel` is raised.
-pub fn ultimate_bound_with(
-    name: &str,
-    sigmas: &[f64],
-    settings: &BoundSettings,
-    cancel: &Cancel,
-) -> Result<BoundResult, FactoryError> {
-    if sigmas.is_empty() {
-        return Err(CtrlError::InvalidSetting {
-            name: "sigmas",
-            reason: "must not be empty",
-        }
-        .into());
-    }
-    if !sigmas.iter().all(|s| s.is_finite() && *s >= 0.0) {
-        return Err(CtrlError::InvalidSetting {
-            name: "sigmas",
-            reason: "every sigma must be finite and >= 0",
-        }
-        .into());
-    }
+/// Check the settings and the controller and do the linear analysis ([`Prepared`]): every
+/// error of a sweep but a run's, before any run. A sweep split across processes calls
+/// [`check`] first.
+fn prepare(name: &str, settings: &BoundSettings) -> Result<Prepared, FactoryError> {
     if !(settings.settle.is_finite()
         && settings.settle >= 0.0
         && settings.settle < settings.duration)
@@ -188,6 +173,82 @@ pub fn ultimate_bound_with(
     let s_unit = lyapunov_discrete(&a_cl.transpose(), &wd_unit)?;
     let tr_unit = (p * s_unit).trace();
 
+    Ok(Prepared {
+        base,
+        p,
+        a_cl,
+        tr_unit,
+    })
+}
+
+/// Check the settings and the controller of a sweep (every error but a run's) without
+/// running it.
+pub fn check(name: &str, settings: &BoundSettings) -> Result<(), FactoryError> {
+    prepare(name, settings).map(|_| ())
+}
+
+/// Run the sweep for controller `name` (`"lqr" | "ndi" | "andi" | "mpc"`) over `sigmas` (N).
+pub fn ultimate_bound(
+    name: &str,
+    sigmas: &[f64],
+    settings: &BoundSettings,
+) -> Result<BoundResult, FactoryError> {
+    ultimate_bound_with(name, sigmas, settings, &Cancel::never())
+}
+
+/// [`ultimate_bound`], stopping with [`CtrlError::Interrupted`] when `cancel` is raised.
+pub fn ultimate_bound_with(
+    name: &str,
+    sigmas: &[f64],
+    settings: &BoundSettings,
+    cancel: &Cancel,
+) -> Result<BoundResult, FactoryError> {
+    ultimate_bound_par(
+        name,
+        sigmas,
+        settings,
+        Some(1),
+        cancel,
+        &AtomicUsize::new(0),
+    )
+}
+
+/// [`ultimate_bound_with`] with the sigmas run on `workers` threads (`None`: one per
+/// core; `Some(1)`: one after the other on the calling thread), counting the finished
+/// sigmas in `done`.
+///
+/// Every sigma's run uses the same seed and depends on nothing but its sigma and the
+/// settings, so the result is the same bit for bit for any `workers`, and the sweeps
+/// of consecutive slices of `sigmas`, concatenated, are the sweep of the whole list
+/// (how a sweep is split across processes or machines).
+pub fn ultimate_bound_par(
+    name: &str,
+    sigmas: &[f64],
+    settings: &BoundSettings,
+    workers: Option<usize>,
+    cancel: &Cancel,
+    done: &AtomicUsize,
+) -> Result<BoundResult, FactoryError> {
+    if sigmas.is_empty() {
+        return Err(CtrlError::InvalidSetting {
+            name: "sigmas",
+            reason: "must not be empty",
+        }
+        .into());
+    }
+    if !sigmas.iter().all(|s| s.is_finite() && *s >= 0.0) {
+        return Err(CtrlError::InvalidSetting {
+            name: "sigmas",
+            reason: "every sigma must be finite and >= 0",
+        }
+        .into());
+    }
+    let Prepared {
+        base,
+        p,
+        a_cl,
+        tr_unit,
+    } = prepare(name, settings)?;
     let mut out = BoundResult {
         sigma: sigmas.to_vec(),
         bound: Vec::with_capacity(sigmas.len()),
@@ -196,11 +257,12 @@ pub fn ultimate_bound_with(
         p,
         a_cl,
     };
-    for &sigma in sigmas {
+    let one = |sigma: f64| -> Result<(f64, f64), FactoryError> {
         let mut sc = base;
         sc.wind = WindSpec::Noise { sigma };
         let mut ctrl = build(name, &Setup::from_scenario(&sc), settings.options.clone())?;
         let res = simulate_with(ctrl.as_mut(), &sc, cancel)?;
+        done.fetch_add(1, Ordering::Relaxed);
         if res.diverged {
             return Err(CtrlError::Numerical {
                 what: "ultimate bound",
@@ -221,9 +283,62 @@ pub fn ultimate_bound_with(
             sum += v;
             count += 1;
         }
+        Ok((sup, sum / count.max(1) as f64))
+    };
+    let rows: Vec<(f64, f64)> = match workers {
+        Some(1) => sigmas
+            .iter()
+            .map(|&sigma| one(sigma))
+            .collect::<Result<_, _>>()?,
+        _ => {
+            let work = || {
+                sigmas
+                    .par_iter()
+                    .map(|&sigma| one(sigma))
+                    .collect::<Result<Vec<_>, _>>()
+            };
+            match workers {
+                None => work()?,
+                Some(n) => rayon::ThreadPoolBuilder::new()
+                    .num_threads(n.max(1))
+                    .build()
+                    .map_err(|_| CtrlError::InvalidSetting {
+                        name: "workers",
+                        reason: "the thread pool could not be started",
+                    })?
+                    .install(work)?,
+            }
+        }
+    };
+    for ((sup, mean), &sigma) in rows.into_iter().zip(sigmas) {
         out.bound.push(sup);
-        out.mean_v.push(sum / count.max(1) as f64);
+        out.mean_v.push(mean);
         out.predicted.push(tr_unit * sigma * sigma);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn threads_and_slices_give_the_sequential_sweep() {
+        let s = BoundSettings {
+            duration: 3.0,
+            settle: 1.0,
+            ..Default::default()
+        };
+        let sigmas = [0.0, 0.03, 0.01];
+        let seq = ultimate_bound_with("lqr", &sigmas, &s, &Cancel::never()).unwrap();
+        let done = AtomicUsize::new(0);
+        let par = ultimate_bound_par("lqr", &sigmas, &s, Some(3), &Cancel::never(), &done).unwrap();
+        assert_eq!(par, seq);
+        assert_eq!(done.load(Ordering::Relaxed), 3);
+        let tail =
+            ultimate_bound_par("lqr", &sigmas[1..], &s, None, &Cancel::never(), &done).unwrap();
+        assert_eq!(tail.bound, seq.bound[1..]);
+        assert_eq!(tail.mean_v, seq.mean_v[1..]);
+        assert_eq!((tail.p, tail.a_cl), (seq.p, seq.a_cl));
+    }
 }

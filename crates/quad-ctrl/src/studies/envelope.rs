@@ -46,6 +46,8 @@ use quad_dyn::{AnyReference, Hover, Reference, State, StateExt};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The kinds of start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -579,7 +581,49 @@ pub fn envelope(
     workers: Option<usize>,
     cancel: &Cancel,
 ) -> Result<EnvelopeResult, FactoryError> {
+    envelope_range(
+        name,
+        s,
+        0..start_count(s),
+        workers,
+        cancel,
+        &AtomicUsize::new(0),
+    )
+}
+
+/// Number of starts of a study: the random ones, then the named corners if asked for.
+pub fn start_count(s: &EnvelopeSettings) -> usize {
+    s.starts
+        + if s.corners {
+            StartKind::ALL.len() - 1
+        } else {
+            0
+        }
+}
+
+/// [`envelope`] for the starts `range` of [`starts`] only (a batch of a study split
+/// across processes or machines), counting the finished starts in `done`.
+///
+/// A start's two flights depend only on the settings and the start itself (every run
+/// uses the study's seed), so the outcomes of consecutive ranges, concatenated, are those
+/// of the whole study bit for bit, whatever the split. The controller is checked even for
+/// an empty range.
+pub fn envelope_range(
+    name: &str,
+    s: &EnvelopeSettings,
+    range: Range<usize>,
+    workers: Option<usize>,
+    cancel: &Cancel,
+    done: &AtomicUsize,
+) -> Result<EnvelopeResult, FactoryError> {
     s.validate()?;
+    if range.start > range.end || range.end > start_count(s) {
+        return Err(CtrlError::InvalidSetting {
+            name: "range",
+            reason: "must lie within the study's starts",
+        }
+        .into());
+    }
     // a bad controller name or option fails once, before any flight
     ControllerSpec::parse(
         ControllerKind::from_name(name)?,
@@ -589,8 +633,13 @@ pub fn envelope(
     .validate()?;
     let all = starts(s);
     let work = || {
-        all.par_iter()
-            .map(|st| fly(name, s, st, cancel))
+        all[range.clone()]
+            .par_iter()
+            .map(|st| {
+                let o = fly(name, s, st, cancel);
+                done.fetch_add(1, Ordering::Relaxed);
+                o
+            })
             .collect::<Result<Vec<_>, _>>()
     };
     let outcomes = match workers {
@@ -637,6 +686,34 @@ mod tests {
             ..s.clone()
         });
         assert_ne!(a[0], b[0]);
+    }
+
+    #[test]
+    fn ranges_concatenate_to_the_whole_study() {
+        let s = EnvelopeSettings {
+            starts: 3,
+            duration: 3.0,
+            settle_window: 1.0,
+            ..Default::default()
+        };
+        let n = start_count(&s);
+        assert_eq!(n, starts(&s).len());
+        let whole = envelope("lqr", &s, Some(2), &Cancel::never()).unwrap();
+        let done = AtomicUsize::new(0);
+        let mut parts = Vec::new();
+        for r in [0..4, 4..4, 4..n] {
+            parts.extend(
+                envelope_range("lqr", &s, r, Some(1), &Cancel::never(), &done)
+                    .unwrap()
+                    .outcomes,
+            );
+        }
+        assert_eq!(parts, whole.outcomes);
+        assert_eq!(done.load(Ordering::Relaxed), n);
+        let out = envelope_range("lqr", &s, 0..n + 1, None, &Cancel::never(), &done);
+        assert!(out.is_err());
+        // the controller is checked on an empty range too
+        assert!(envelope_range("pid", &s, 0..0, None, &Cancel::never(), &done).is_err());
     }
 
     #[test]

@@ -5,5 +5,9 @@
 pub mod bound;
 pub mod envelope;
 
-pub use bound::{ultimate_bound, ultimate_bound_with, BoundResult, BoundSettings};
-pub use envelope::{envelope, EnvelopeResult, EnvelopeSettings, Outcome, StartKind};
+pub use bound::{
+    ultimate_bound, ultimate_bound_par, ultimate_bound_with, BoundResult, BoundSettings,
+};
+pub use envelope::{
+    envelope, envelope_range, start_count, EnvelopeResult, EnvelopeSettings, Outcome, StartKind,
+};
