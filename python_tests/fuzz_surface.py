@@ -33,6 +33,7 @@ the watchdog's signal lost, is a failure.
 from __future__ import annotations
 
 import functools
+import importlib.util
 import itertools
 import json
 import math
@@ -847,13 +848,57 @@ def _():
     return st.builds(build, simulate_kwargs(), extra_args())
 
 
+HAVE_DASK = importlib.util.find_spec("distributed") is not None
+
+
+def client_arg() -> st.SearchStrategy:
+    """`client=`: None (a local run) or, where Dask is installed (without it any client is
+    an ImportError, tested in test_distributed.py), something that is not a Client. A real
+    cluster is tested in test_distributed.py (it takes seconds to start)."""
+    wrong = [(1, fixed("type", "tcp://127.0.0.1:8786", Obj(), 5))] if HAVE_DASK else []
+    return weighted((8, fixed("ok", None)), *wrong)
+
+
+def progress_arg() -> st.SearchStrategy:
+    return weighted((6, fixed("ok", None, False)), (1, fixed("ok", True)),
+                    (1, fixed("type", "yes", 1, 2.0)))
+
+
+def batch_size_arg() -> st.SearchStrategy:
+    return weighted((6, fixed("ok", None, 1, 3, 10**30)), (1, fixed("bad", 0, -2, 10**400)),
+                    (1, fixed("type", 1.5, "2", [1])))
+
+
+@st.composite
+def sweep_options(draw) -> Dict[str, Arg]:
+    """client=, progress= and batch_size= of simulate_many, envelope and ultimate_bound."""
+    rare = functools.partial(mostly_ok, weight=12)  # added to calls that have odd arguments
+    return {"client": draw(maybe(rare(client_arg()))),
+            "progress": draw(maybe(rare(progress_arg()))),
+            "batch_size": draw(maybe(rare(batch_size_arg())))}
+
+
 @st.composite
 def sweep(draw):
     """simulate_many's configs and workers."""
-    special = draw(st.sampled_from(["list"] * 8 + ["valid"] * 8 + ["repeat", "wide", "text",
-                                                                  "number", "none"]))
+    special = draw(st.sampled_from(["list"] * 8 + ["valid"] * 8 + ["return"] * 3 +
+                                   ["repeat", "wide", "text", "number", "none"]))
     kinds: List[str] = []
-    if special == "valid":  # ok configurations only: compared with serial runs
+    failing: List[int] = []
+    if special == "return":  # errors="return": valid configurations and failing ones in place
+        configs = []
+        for i in range(draw(st.integers(1, 4))):
+            bad = draw(st.sampled_from([None, None, dict(controller="pid"),
+                                        dict(controller="lqr", duration=-1.0),
+                                        dict(controller="lqr", duration=0.1, bogus=1),
+                                        dict(controller="lqr", duration=1e9), [1]]))
+            if bad is None:
+                configs.append(dict(controller=draw(st.sampled_from(("lqr", "ndi", "open_loop"))),
+                                    duration=0.3, seed=i))
+            else:
+                configs.append(bad)
+                failing.append(i)
+    elif special == "valid":  # ok configurations only: compared with serial runs
         configs = draw(st.lists(st.builds(
             lambda c, d, w, seed: dict(controller=c, duration=d, wind=w, seed=seed,
                                        **({"horizon": 5} if c == "mpc" else {})),
@@ -883,29 +928,51 @@ def sweep(draw):
                             (1, fixed("type", 1.5, "2", [1]))))
     if special == "wide" and workers.kind == "ok":
         workers = Arg(256, "ok")
-    return configs, kinds, workers
+    if special == "return":
+        errors = Arg("return", "ok")
+    else:
+        errors = draw(maybe(mostly_ok(weighted(
+            (6, fixed("ok", "raise")), (1, fixed("bad", "ignore", "")), (1, fixed("type", None, 1))),
+            weight=12)))
+    return configs, kinds, workers, errors, failing
 
 
 @entry("simulate_many", 150)
 def _():
-    def build(sw, extra):
-        configs, kinds, workers = sw
-        allowed = combine(kinds + [workers.kind] + (["type"] if extra[0] or extra[1] else []))
+    def build(sw, opts, extra):
+        configs, kinds, workers, errors, failing = sw
+        kw = dict(opts, errors=errors)
+        given = {k: a.value for k, a in kw.items() if a.value is not OMIT}
+        allowed = combine(kinds + [workers.kind] + [a.kind for a in kw.values()] +
+                          (["type"] if extra[0] or extra[1] else []))
 
         def check(rs):
-            assert isinstance(rs, list) and all(isinstance(r, quadrs.SimResult) for r in rs)
-            assert len(rs) == len(configs)
-            # in order and identical to one-by-one runs (but for the measured compute times)
-            for cfg, r in zip(configs, rs):
+            assert isinstance(rs, list) and len(rs) == len(configs)
+            # in order and identical to one-by-one runs (but for the measured compute times);
+            # with errors="return", each failing configuration's error in its place
+            for i, (cfg, r) in enumerate(zip(configs, rs)):
+                if i in failing:
+                    assert isinstance(r, (quadrs.ConfigError, TypeError)), (i, r)
+                    assert str(r).startswith(f"configs[{i}]: "), (i, str(r))
+                    continue
+                assert isinstance(r, quadrs.SimResult), (i, r)
                 cfg = dict(cfg)
                 one = quadrs.simulate(cfg.pop("controller"), **cfg)
                 for k in ("x", "u", "wind", "x_ref"):
                     assert np.array_equal(getattr(r, k), getattr(one, k)), k
-        return Call("simulate_many", lambda: quadrs.simulate_many(configs, workers.value, *extra[0], **extra[1]),
+        return Call("simulate_many",
+                    lambda: quadrs.simulate_many(configs, workers.value, *extra[0], **given, **extra[1]),
                     {"configs": Arg(configs if isinstance(configs, (list, str, int, type(None)))
                                     else "repeat(...)", next((k for k in kinds if k != "ok"), "ok")),
-                     "workers": workers, "extra": extra}, allowed, check)
-    return st.builds(build, sweep(), extra_args())
+                     "workers": workers, **kw, "extra": extra}, allowed, check)
+    return st.builds(build, sweep(), sweep_options(), extra_args())
+
+
+def workers_arg() -> st.SearchStrategy:
+    """`workers=` of envelope and ultimate_bound (threads, 1..=256)."""
+    return mostly_ok(weighted(
+        (4, fixed("ok", None, 1, 2)), (2, fixed("bad", 0, -3)), (1, fixed("huge", 257, 2**100)),
+        (1, fixed("type", 1.5, "2"))))
 
 
 @st.composite
@@ -937,6 +1004,7 @@ def bound_kwargs(draw) -> Dict[str, Arg]:
         kind = "ok"
     out = {"controller": ctrl, "sigmas": sigmas, "duration": Arg(duration, kind),
            "settle": Arg(settle, kind), "seed": draw(maybe(seed_arg())),
+           "workers": draw(maybe(workers_arg())), **draw(sweep_options()),
            "hover": draw(maybe(weighted(
                (4, fixed("ok", None, (0.0, 0.0, 10.0), [1.0, 2.0, 3.0])),
                (1, fixed("extreme", (9000.0, 0.0, 0.0))),
@@ -1472,9 +1540,8 @@ def envelope_kwargs(draw) -> Dict[str, Arg]:
         "motor_tau": draw(maybe(mostly_ok(weighted(
             (4, fixed("ok", 0.0, 0.03)), (2, fixed("bad", -0.01, NAN, INF)),
             (1, fixed("extreme", 1e300, 1e-300)), (1, fixed("type", "x", None)))))),
-        "workers": draw(maybe(mostly_ok(weighted(
-            (4, fixed("ok", None, 1, 2)), (2, fixed("bad", 0, -3)), (1, fixed("huge", 257, 2**100)),
-            (1, fixed("type", 1.5, "2")))))),
+        "workers": draw(maybe(workers_arg())),
+        **draw(sweep_options()),
     }
     # at most 3 starts, no corners unless asked: keep ok calls within the watchdog
     if out["corners"].value is OMIT and out["starts"].kind == "ok":

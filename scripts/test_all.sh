@@ -24,7 +24,8 @@ if [ ! -x "$VENV/bin/python" ]; then
     "$PYTHON" -m venv "$VENV"
 fi
 VPY=$VENV/bin/python
-"$VPY" -m pip install --quiet "maturin>=1.9.4,<2" numpy pytest matplotlib mypy hypothesis
+"$VPY" -m pip install --quiet "maturin>=1.9.4,<2" numpy pytest matplotlib mypy hypothesis \
+    "dask[distributed]" tqdm
 
 step "build + install the module: pip install ./crates/quad-py"
 # An in-tree extension left by `maturin develop` would shadow the fresh build.

@@ -178,6 +178,11 @@ impl PyLqr {
         let r = rows_arg(rows, quad_ctrl::control::setpoint::DEFAULT_SETPOINT_ROWS)?;
         self.inner.set_reference(&r).py()
     }
+
+    /// Not picklable: a TypeError saying what to send instead ([`not_picklable`]).
+    fn __reduce__(&self) -> PyResult<()> {
+        Err(not_picklable("Lqr"))
+    }
 }
 
 /// Nonlinear dynamic inversion (report ch. 5) on the true state.
@@ -244,6 +249,11 @@ impl PyNdi {
     fn set_reference(&mut self, rows: &Bound<'_, PyAny>) -> PyResult<()> {
         let r = rows_arg(rows, quad_ctrl::control::setpoint::DEFAULT_SETPOINT_ROWS)?;
         self.inner.set_reference(&r).py()
+    }
+
+    /// Not picklable: a TypeError saying what to send instead ([`not_picklable`]).
+    fn __reduce__(&self) -> PyResult<()> {
+        Err(not_picklable("Ndi"))
     }
 }
 
@@ -341,6 +351,11 @@ impl PyAndi {
     fn set_reference(&mut self, rows: &Bound<'_, PyAny>) -> PyResult<()> {
         let r = rows_arg(rows, quad_ctrl::control::setpoint::DEFAULT_SETPOINT_ROWS)?;
         self.inner.set_reference(&r).py()
+    }
+
+    /// Not picklable: a TypeError saying what to send instead ([`not_picklable`]).
+    fn __reduce__(&self) -> PyResult<()> {
+        Err(not_picklable("Andi"))
     }
 }
 
@@ -607,6 +622,11 @@ impl PyMpc {
         let r = rows_arg(rows, m.settings().horizon + 1)?;
         m.set_reference(&r).py()
     }
+
+    /// Not picklable: a TypeError saying what to send instead ([`not_picklable`]).
+    fn __reduce__(&self) -> PyResult<()> {
+        Err(not_picklable("Mpc"))
+    }
 }
 
 /// The 15-state wind UKF (report eq. 6.17): quadrotor state plus wind force.
@@ -678,6 +698,11 @@ impl PyWindUkf {
     fn wind<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_to_py(py, &self.inner.wind())
     }
+
+    /// Not picklable: a TypeError saying what to send instead ([`not_picklable`]).
+    fn __reduce__(&self) -> PyResult<()> {
+        Err(not_picklable("WindUkf"))
+    }
 }
 
 /// A dict of named counters.
@@ -687,4 +712,16 @@ fn count_dict<'py>(py: Python<'py>, items: &[(&str, u64)]) -> PyResult<Bound<'py
         d.set_item(*k, *v)?;
     }
     Ok(d)
+}
+
+/// The error of pickling a controller or filter object: its state (filters, integrators,
+/// setpoints, the MPC's warm start) is the point of the object and no copy of it is kept
+/// in a form that can be rebuilt, so a pickle would silently become a fresh object.
+fn not_picklable(class: &str) -> PyErr {
+    pyo3::exceptions::PyTypeError::new_err(format!(
+        "cannot pickle quadrs.{class}: it holds the state of a run (filters, integrators, \
+         setpoints) that a copy would lose. Send what builds it instead (its constructor \
+         arguments, or a simulate_many configuration such as {{'controller': 'lqr'}}) and \
+         build it where it runs"
+    ))
 }

@@ -17,8 +17,9 @@ use crate::errors::internal_error;
 use pyo3::prelude::*;
 use quad_ctrl::sim::Cancel;
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError};
-use std::sync::{Mutex, MutexGuard, TryLockError};
+use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 use std::time::Duration;
 
 /// Interval between two signal checks of a waiting call.
@@ -46,18 +47,37 @@ pub fn interruptible<T: Send + 'static>(
     py: Python<'_>,
     work: impl FnOnce(&Cancel) -> T + Send + 'static,
 ) -> PyResult<T> {
+    interruptible_counted(py, move |cancel, _| work(cancel), |_| Ok(()))
+}
+
+/// [`interruptible`] for work that counts what it has finished (a sweep: runs, starts,
+/// sigmas): every [`POLL`], after the signal check, and once at the end, the calling
+/// thread hands the count to `tick` (a progress bar). An error from `tick` (Ctrl-C while
+/// it runs Python code) cancels the work as a signal does.
+pub fn interruptible_counted<T: Send + 'static>(
+    py: Python<'_>,
+    work: impl FnOnce(&Cancel, &AtomicUsize) -> T + Send + 'static,
+    mut tick: impl FnMut(usize) -> PyResult<()>,
+) -> PyResult<T> {
     let cancel = Cancel::new();
     let worker_cancel = cancel.clone();
+    let done = Arc::new(AtomicUsize::new(0));
+    let worker_done = done.clone();
     let (tx, rx) = mpsc::channel();
     std::thread::Builder::new()
         .name("quadrs-run".into())
         .spawn(move || {
-            let r = catch_unwind(AssertUnwindSafe(|| work(&worker_cancel)));
+            let r = catch_unwind(AssertUnwindSafe(|| work(&worker_cancel, &worker_done)));
             // The receiver is gone only when the call was interrupted: drop the result.
             let _ = tx.send(r);
         })
         .map_err(|e| internal_error(format!("cannot start a worker thread: {e}")))?;
     let mut rx = rx;
+    let check = |tick: &mut dyn FnMut(usize) -> PyResult<()>| {
+        py.check_signals()
+            .and_then(|()| tick(done.load(Ordering::Relaxed)))
+            .inspect_err(|_| cancel.cancel())
+    };
     loop {
         // The receiver is moved into the GIL-free wait and back (it is `Send`, not `Sync`).
         let (got, back) = py.detach(move || (rx.recv_timeout(POLL), rx));
@@ -66,19 +86,11 @@ pub fn interruptible<T: Send + 'static>(
             Ok(Ok(v)) => {
                 // A signal that arrived during the last slice is reported now, before
                 // any Python object is built from the result.
-                if let Err(e) = py.check_signals() {
-                    cancel.cancel();
-                    return Err(e);
-                }
+                check(&mut tick)?;
                 return Ok(v);
             }
             Ok(Err(p)) => return Err(internal_error(panic_message(p))),
-            Err(RecvTimeoutError::Timeout) => {
-                if let Err(e) = py.check_signals() {
-                    cancel.cancel();
-                    return Err(e);
-                }
-            }
+            Err(RecvTimeoutError::Timeout) => check(&mut tick)?,
             Err(RecvTimeoutError::Disconnected) => {
                 return Err(internal_error(
                     "internal error in quadrs: the worker vanished",

@@ -5,7 +5,8 @@
 //! tree and the only Rust-error -> Python-exception mapping, [`interrupt`] the only way
 //! long work runs (interruptible, panics stopped); controllers are built only by
 //! `quad_ctrl::factory`. [`model`], [`params`], [`sim`], [`controllers`] and [`studies`]
-//! are thin wrappers.
+//! are thin wrappers; [`pickle`] is how their results cross processes, and
+//! `quadrs._sweep` (Python) how a sweep runs on a Dask cluster.
 
 pub mod controllers;
 pub mod convert;
@@ -14,6 +15,7 @@ pub mod errors;
 pub mod interrupt;
 pub mod model;
 pub mod params;
+pub mod pickle;
 pub mod sim;
 pub mod studies;
 
@@ -47,6 +49,11 @@ fn _quadrs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(studies::ultimate_bound, m)?)?;
     m.add_class::<envelope::PyEnvelopeResult>()?;
     m.add_function(wrap_pyfunction!(envelope::envelope_py, m)?)?;
+    // private (a task of a distributed study): an attribute, not in `__all__`
+    m.setattr(
+        "_envelope_part",
+        wrap_pyfunction!(envelope::envelope_part_py, m)?,
+    )?;
     Ok(())
 }
 

@@ -3,7 +3,7 @@
 use crate::convert::{arg, scalar};
 use crate::errors::{value_error, IntoPyResult};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple, PyType};
 use quad_dyn::Params;
 
 /// Physical parameters of the quadrotor (SI units); defaults are the report's Table 3.1.
@@ -195,6 +195,33 @@ impl PyParams {
             .cast::<PyParams>()
             .map(|o| o.borrow().inner == self.inner)
             .unwrap_or(false)
+    }
+
+    /// Pickle support ([`crate::pickle`]): the nine fields in [`FIELDS`] order.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let state = (crate::pickle::FORMAT, slf.borrow().values()).into_pyobject(slf.py())?;
+        crate::pickle::reduce(slf.as_any(), state)
+    }
+
+    /// Rebuild parameters from the state of `__reduce__` (used by pickle); validated
+    /// like any other.
+    #[classmethod]
+    fn _from_state(_cls: &Bound<'_, PyType>, state: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let p = crate::pickle::parts("Params", state, 1)?;
+        let v: [f64; 9] = crate::pickle::get("Params", "fields", &p[0])?;
+        let p = Params {
+            mass: v[0],
+            arm: v[1],
+            ix: v[2],
+            iy: v[3],
+            iz: v[4],
+            kf: v[5],
+            km: v[6],
+            drag: v[7],
+            g: v[8],
+        };
+        Self::check(&p)?;
+        Ok(Self { inner: p })
     }
 
     fn __repr__(&self) -> String {

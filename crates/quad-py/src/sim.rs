@@ -7,24 +7,26 @@
 
 use crate::convert::{arg, positive, rows_to_py, scalar, slice_to_py, vector};
 use crate::errors::{factory_error, size_error, value_error};
-use crate::interrupt::interruptible;
+use crate::interrupt::{interruptible, interruptible_counted};
 use crate::params::PyParams;
+use crate::pickle;
 use nalgebra::Vector3;
 use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::PyTypeError;
+use pyo3::exceptions::{PyBaseException, PyTypeError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use quad_ctrl::control::mpc::MAX_HORIZON;
 use quad_ctrl::estimation::SensorNoise;
 use quad_ctrl::factory::{
     build, ControllerKind, ControllerSpec, FactoryError, OptValue, Options, Setup,
 };
 use quad_ctrl::sim::log::{SimLog, MAX_LOG_BYTES};
-use quad_ctrl::sim::{simulate_with, Cancel, Scenario, SimResult, WindSpec};
+use quad_ctrl::sim::{simulate_with, Cancel, Loss, Metrics, Scenario, SimResult, WindSpec};
 use quad_dyn::{AnyReference, Hover, Params, NX};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// One closed-loop run, fully specified, without any Python object.
 #[derive(Debug, Clone)]
@@ -536,6 +538,58 @@ impl PySimResult {
         self.inner.log.t.len()
     }
 
+    /// Pickle support ([`crate::pickle`]): the arrays as they are, the metrics and the
+    /// outcome as plain values.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let me = slf.get();
+        let arrays: Vec<Bound<'py, PyAny>> = me
+            .arrays(py)
+            .into_iter()
+            .filter(|(k, _)| *k != "mse")
+            .map(|(_, v)| v.unwrap_or_else(|| py.None().into_bound(py)))
+            .collect();
+        let m = &me.inner.metrics;
+        let metrics = (
+            m.mse.as_slice().to_vec(),
+            m.rms.as_slice().to_vec(),
+            m.max_error.as_slice().to_vec(),
+            m.saturation_time,
+            m.vz_violation,
+            m.max_abs_vz,
+            m.control_effort,
+            m.rpm_range,
+            m.wind_est_rms,
+            m.compute_median,
+            m.compute_max,
+        );
+        let outcome = (
+            me.inner.controller_errors,
+            me.inner.fallbacks,
+            me.inner.diverged,
+            me.lost(),
+        );
+        let state = (
+            pickle::FORMAT,
+            &me.controller,
+            PyTuple::new(py, arrays)?,
+            metrics,
+            outcome,
+        )
+            .into_pyobject(py)?;
+        pickle::reduce(slf.as_any(), state)
+    }
+
+    /// Rebuild a result from the state of `__reduce__` (used by pickle).
+    #[classmethod]
+    fn _from_state(
+        _cls: &Bound<'_, pyo3::types::PyType>,
+        py: Python<'_>,
+        state: &Bound<'_, PyAny>,
+    ) -> PyResult<Self> {
+        Self::from_state(py, state)
+    }
+
     fn __repr__(&self) -> String {
         let m = self.inner.metrics.mse;
         format!(
@@ -562,6 +616,94 @@ fn check_path(path: &std::path::Path) -> PyResult<()> {
 }
 
 impl PySimResult {
+    fn from_state(py: Python<'_>, state: &Bound<'_, PyAny>) -> PyResult<Self> {
+        const C: &str = "SimResult";
+        let p = pickle::parts(C, state, 4)?;
+        let controller: String = pickle::get(C, "controller", &p[0])?;
+        let a = pickle::parts_of(C, "arrays", &p[1], 10)?;
+        let log = SimLog {
+            t: pickle::f64s(C, "t", &a[0])?,
+            x: pickle::f64_rows(C, "x", &a[1])?,
+            x_ref: pickle::f64_rows(C, "x_ref", &a[2])?,
+            u: pickle::f64_rows(C, "u", &a[3])?,
+            u_cmd: pickle::f64_rows(C, "u_cmd", &a[4])?,
+            rpm: pickle::f64_rows(C, "rpm", &a[5])?,
+            wind: pickle::f64_rows(C, "wind", &a[6])?,
+            wind_est: if a[7].is_none() {
+                None
+            } else {
+                Some(pickle::f64_rows(C, "wind_est", &a[7])?)
+            },
+            saturated: pickle::bools(C, "saturated", &a[8])?,
+            compute_time: pickle::f64s(C, "compute_time", &a[9])?,
+        };
+        let n = log.t.len();
+        pickle::same_length(
+            C,
+            n,
+            &[
+                ("x", log.x.len()),
+                ("x_ref", log.x_ref.len()),
+                ("u", log.u.len()),
+                ("u_cmd", log.u_cmd.len()),
+                ("rpm", log.rpm.len()),
+                ("wind", log.wind.len()),
+                ("wind_est", log.wind_est.as_ref().map_or(n, Vec::len)),
+                ("saturated", log.saturated.len()),
+                ("compute_time", log.compute_time.len()),
+            ],
+        )?;
+        type MetricsState = (
+            [f64; 3],
+            [f64; 3],
+            [f64; 3],
+            f64,
+            f64,
+            f64,
+            f64,
+            (f64, f64),
+            Option<f64>,
+            f64,
+            f64,
+        );
+        let m: MetricsState = pickle::get(C, "metrics", &p[2])?;
+        let metrics = Metrics {
+            mse: Vector3::from(m.0),
+            rms: Vector3::from(m.1),
+            max_error: Vector3::from(m.2),
+            saturation_time: m.3,
+            vz_violation: m.4,
+            max_abs_vz: m.5,
+            control_effort: m.6,
+            rpm_range: m.7,
+            wind_est_rms: m.8,
+            compute_median: m.9,
+            compute_max: m.10,
+        };
+        let (controller_errors, fallbacks, diverged, lost): (
+            u64,
+            u64,
+            bool,
+            Option<(String, f64)>,
+        ) = pickle::get(C, "outcome", &p[3])?;
+        let lost = match lost {
+            None => None,
+            Some((reason, t)) => Some(Loss {
+                reason: pickle::loss_reason(C, &reason)?,
+                t,
+            }),
+        };
+        let r = SimResult {
+            log,
+            metrics,
+            controller_errors,
+            fallbacks,
+            diverged,
+            lost,
+        };
+        Ok(Self::new(py, &controller, r))
+    }
+
     /// The CSV header line (with its newline).
     fn csv_header(&self) -> String {
         let mut head: Vec<String> = vec!["t".into()];
@@ -704,10 +846,99 @@ fn spec_from_config(item: &Bound<'_, PyAny>) -> PyResult<RunSpec> {
     make_spec(&controller, duration, &wind, seed, control_rate, Some(&d))
 }
 
+/// What a sweep does with a configuration that fails (`errors=`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Errors {
+    /// Raise the failure of the first failing configuration (by index), after every run
+    /// has finished (the default).
+    Raise,
+    /// Return each failure (the exception object) in the place of its result.
+    Return,
+}
+
+/// The `errors` argument: "raise" or "return".
+pub fn errors_arg(v: &str) -> PyResult<Errors> {
+    match v {
+        "raise" => Ok(Errors::Raise),
+        "return" => Ok(Errors::Return),
+        other => Err(value_error(format!(
+            "`errors` must be 'raise' or 'return', got {other:?}"
+        ))),
+    }
+}
+
+/// The `batch_size` argument (items per task of a sweep on a Dask cluster): `None`, or
+/// an int >= 1 (any larger than the sweep makes one task). Below 1, or an int beyond
+/// 2^127, is a `ConfigError`.
+pub fn batch_size_py(obj: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    let n = scalar::<i128>("batch_size", obj)?;
+    if n < 1 {
+        return Err(value_error(format!(
+            "`batch_size` must be an int >= 1 (items per task), got {n}"
+        )));
+    }
+    Ok(Some(usize::try_from(n).unwrap_or(usize::MAX)))
+}
+
+/// The helper module of sweeps on a cluster and of progress bars (`quadrs._sweep`).
+pub fn sweep_module(py: Python<'_>) -> PyResult<Bound<'_, PyModule>> {
+    py.import("quadrs._sweep")
+}
+
+/// The client of `client=`: `None` for a local run; otherwise checked to be a
+/// `dask.distributed.Client` (an `ImportError` saying how to install Dask when it is
+/// missing, a `TypeError` for anything else).
+pub fn client_arg<'a, 'py>(
+    client: Option<&'a Bound<'py, PyAny>>,
+) -> PyResult<Option<&'a Bound<'py, PyAny>>> {
+    match client.filter(|c| !c.is_none()) {
+        None => Ok(None),
+        Some(c) => {
+            sweep_module(c.py())?.call_method1("check_client", (c,))?;
+            Ok(Some(c))
+        }
+    }
+}
+
+/// Run `work` interruptibly ([`interruptible_counted`]) with a progress bar of `total`
+/// items when `progress` asks for one (`quadrs._sweep.progress_bar`: `None` = when stderr
+/// is a terminal; nothing, and no error, without tqdm), updated every 50 ms.
+pub fn with_progress<T: Send + 'static>(
+    py: Python<'_>,
+    progress: Option<bool>,
+    total: usize,
+    desc: &str,
+    work: impl FnOnce(&Cancel, &AtomicUsize) -> T + Send + 'static,
+) -> PyResult<T> {
+    let bar = sweep_module(py)?.call_method1("progress_bar", (total, progress, desc))?;
+    if bar.is_none() {
+        return interruptible_counted(py, work, |_| Ok(()));
+    }
+    let r = interruptible_counted(py, work, |done| {
+        bar.call_method1("update_to", (done,)).map(|_| ())
+    });
+    let closed = bar.call_method0("close");
+    let r = r?;
+    closed?;
+    Ok(r)
+}
+
 /// Parse the configurations of `simulate_many`, checking their count against
-/// [`MAX_RUNS`] and their total log memory against [`MAX_SWEEP_BYTES`] as they come.
-pub fn specs_from_configs(py: Python<'_>, configs: &Bound<'_, PyAny>) -> PyResult<Vec<RunSpec>> {
+/// [`MAX_RUNS`] and the total log memory of the valid ones against [`MAX_SWEEP_BYTES`]
+/// as they come (both always raise). A configuration that does not parse raises with
+/// `errors=Raise` and is returned in its place with `Return`. The items come back too
+/// (a sweep on a cluster sends them).
+#[allow(clippy::type_complexity)]
+pub fn parse_configs<'py>(
+    py: Python<'py>,
+    configs: &Bound<'py, PyAny>,
+    mode: Errors,
+) -> PyResult<(Vec<PyResult<RunSpec>>, Vec<Bound<'py, PyAny>>)> {
     let mut specs = Vec::new();
+    let mut items = Vec::new();
     let mut bytes: u128 = 0;
     for (i, item) in configs
         .try_iter()
@@ -722,21 +953,38 @@ pub fn specs_from_configs(py: Python<'_>, configs: &Bound<'_, PyAny>) -> PyResul
                 "`configs` holds more than {MAX_RUNS} configurations (the limit per call)"
             )));
         }
-        let spec =
-            spec_from_config(&item?).map_err(|e| with_context(py, e, &format!("configs[{i}]")))?;
-        check_log_size(&spec).map_err(|e| with_context(py, e, &format!("configs[{i}]")))?;
-        bytes = bytes.saturating_add(run_bytes(&spec));
-        if bytes > MAX_SWEEP_BYTES {
-            return Err(size_error(format!(
-                "`configs`: the first {} runs would need {bytes} bytes, over the limit of \
-                 {MAX_SWEEP_BYTES} bytes per call (logs, their numpy copies and \
-                 {RUN_OVERHEAD_BYTES} bytes a run)",
-                i + 1
-            )));
+        let item = item?;
+        let spec = spec_from_config(&item)
+            .and_then(|spec| check_log_size(&spec).map(|()| spec))
+            .map_err(|e| with_context(py, e, &format!("configs[{i}]")));
+        match spec {
+            Ok(spec) => {
+                bytes = bytes.saturating_add(run_bytes(&spec));
+                if bytes > MAX_SWEEP_BYTES {
+                    return Err(size_error(format!(
+                        "`configs`: the first {} runs would need {bytes} bytes, over the limit \
+                         of {MAX_SWEEP_BYTES} bytes per call (logs, their numpy copies and \
+                         {RUN_OVERHEAD_BYTES} bytes a run)",
+                        i + 1
+                    )));
+                }
+                specs.push(Ok(spec));
+            }
+            Err(e) if mode == Errors::Raise => return Err(e),
+            Err(e) => specs.push(Err(e)),
         }
-        specs.push(spec);
+        items.push(item);
     }
-    Ok(specs)
+    Ok((specs, items))
+}
+
+/// Parse the configurations of `simulate_many` ([`parse_configs`]), raising on the first
+/// one that does not parse.
+pub fn specs_from_configs(py: Python<'_>, configs: &Bound<'_, PyAny>) -> PyResult<Vec<RunSpec>> {
+    parse_configs(py, configs, Errors::Raise)?
+        .0
+        .into_iter()
+        .collect()
 }
 
 /// The controllers alive at once (one per worker thread) with the logs of every run
@@ -788,15 +1036,26 @@ pub fn workers_py(obj: &Bound<'_, PyAny>) -> PyResult<Option<i64>> {
     arg::workers(obj)
 }
 
-/// Run every spec on a rayon pool of `workers` threads (default: one per core), in order;
-/// once `cancel` is raised the remaining runs return `Interrupted` at once.
+/// Run every spec on a rayon pool of `workers` threads (default: one per core), in order,
+/// counting the finished runs in `done`; once `cancel` is raised the remaining runs return
+/// `Interrupted` at once.
 pub fn run_all(
     specs: &[RunSpec],
     workers: Option<usize>,
     cancel: &Cancel,
+    done: &AtomicUsize,
 ) -> Result<Vec<Result<SimResult, FactoryError>>, String> {
     use rayon::prelude::*;
-    let work = || specs.par_iter().map(|s| run(s, cancel)).collect::<Vec<_>>();
+    let work = || {
+        specs
+            .par_iter()
+            .map(|s| {
+                let r = run(s, cancel);
+                done.fetch_add(1, Ordering::Relaxed);
+                r
+            })
+            .collect::<Vec<_>>()
+    };
     match workers {
         None => Ok(work()),
         Some(n) => rayon::ThreadPoolBuilder::new()
@@ -809,29 +1068,126 @@ pub fn run_all(
 
 /// Run many configurations (dicts of `simulate` keyword arguments, including
 /// `controller`) in parallel on `workers` threads (default: one per core, at most
-/// [`MAX_WORKERS`]), GIL released. Results are in order and identical to one-by-one
-/// `simulate` calls (except the measured compute times). Ctrl-C cancels the remaining
-/// runs.
+/// [`MAX_WORKERS`]), GIL released, or with `client` (a `dask.distributed.Client`) as
+/// tasks of `batch_size` configurations on its workers, `workers` threads each. Results
+/// are in order and identical to one-by-one `simulate` calls (except the measured compute
+/// times), wherever they ran. A configuration that fails raises its error naming its index
+/// (`errors="raise"`, after every run), or comes back as the exception object in its
+/// place (`errors="return"`). `progress`: a bar on stderr (None: when it is a terminal).
+/// Ctrl-C cancels the remaining runs (or tasks).
 #[pyfunction]
-#[pyo3(signature = (configs, workers=None))]
+#[pyo3(signature = (configs, workers=None, *, client=None, progress=None, errors="raise", batch_size=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn simulate_many(
     py: Python<'_>,
     configs: &Bound<'_, PyAny>,
     #[pyo3(from_py_with = workers_py)] workers: Option<i64>,
-) -> PyResult<Vec<PySimResult>> {
+    client: Option<&Bound<'_, PyAny>>,
+    progress: Option<bool>,
+    errors: &str,
+    #[pyo3(from_py_with = batch_size_py)] batch_size: Option<usize>,
+) -> PyResult<Vec<Py<PyAny>>> {
     let workers = workers_arg(workers)?;
-    let specs = specs_from_configs(py, configs)?;
-    check_controller_memory(&specs, workers)?;
-    let names: Vec<String> = specs.iter().map(|s| s.controller.clone()).collect();
-    let results = interruptible(py, move |cancel| run_all(&specs, workers, cancel))?
-        .map_err(|e| crate::errors::internal_error(format!("cannot start worker threads: {e}")))?;
-    let mut out = Vec::with_capacity(results.len());
-    for (i, (r, name)) in results.into_iter().zip(&names).enumerate() {
-        if i % CONFIGS_PER_SIGNAL_CHECK == CONFIGS_PER_SIGNAL_CHECK - 1 {
-            py.check_signals()?;
+    let mode = errors_arg(errors)?;
+    let client = client_arg(client)?;
+    let (parsed, items) = parse_configs(py, configs, mode)?;
+    let n = parsed.len();
+    let mut out: Vec<Option<PyResult<Py<PyAny>>>> = Vec::with_capacity(n);
+    let mut index = Vec::with_capacity(n);
+    let mut specs = Vec::with_capacity(n);
+    for (i, p) in parsed.into_iter().enumerate() {
+        match p {
+            Ok(spec) => {
+                index.push(i);
+                specs.push(spec);
+                out.push(None);
+            }
+            Err(e) => out.push(Some(Err(e))),
         }
-        let r = r.map_err(|e| with_context(py, factory_error(e), &format!("configs[{i}]")))?;
-        out.push(PySimResult::new(py, name, r));
     }
-    Ok(out)
+    if let Some(client) = client {
+        let sent = PyList::new(py, index.iter().map(|&i| &items[i]))?;
+        let got = sweep_module(py)?.call_method1(
+            "simulate_many_on",
+            (client, sent, index.clone(), workers, progress, batch_size),
+        )?;
+        let got: Vec<Bound<'_, PyAny>> = got.extract()?;
+        if got.len() != index.len() {
+            return Err(crate::errors::internal_error(format!(
+                "internal error in quadrs: the cluster returned {} results for {} runs",
+                got.len(),
+                index.len()
+            )));
+        }
+        for (&i, r) in index.iter().zip(got) {
+            out[i] = Some(if r.is_instance_of::<PyBaseException>() {
+                Err(PyErr::from_value(r))
+            } else {
+                Ok(r.unbind())
+            });
+        }
+    } else {
+        check_controller_memory(&specs, workers)?;
+        let names: Vec<String> = specs.iter().map(|s| s.controller.clone()).collect();
+        let results = with_progress(py, progress, specs.len(), "simulate_many", move |c, d| {
+            run_all(&specs, workers, c, d)
+        })?
+        .map_err(|e| crate::errors::internal_error(format!("cannot start worker threads: {e}")))?;
+        for (k, (r, name)) in results.into_iter().zip(&names).enumerate() {
+            if k % CONFIGS_PER_SIGNAL_CHECK == CONFIGS_PER_SIGNAL_CHECK - 1 {
+                py.check_signals()?;
+            }
+            let i = index[k];
+            out[i] = Some(match r {
+                Ok(r) => Ok(Py::new(py, PySimResult::new(py, name, r))?.into_any()),
+                Err(e) => Err(with_context(py, factory_error(e), &format!("configs[{i}]"))),
+            });
+        }
+    }
+    finish(py, out, mode)
+}
+
+/// The results of a sweep under `mode`: with `Raise`, the error of the first failing
+/// item (a note counts the others); with `Return`, every error as its exception object in
+/// its place.
+fn finish(
+    py: Python<'_>,
+    out: Vec<Option<PyResult<Py<PyAny>>>>,
+    mode: Errors,
+) -> PyResult<Vec<Py<PyAny>>> {
+    let mut results = Vec::with_capacity(out.len());
+    let mut first = None;
+    let mut failed = 0usize;
+    for r in out {
+        let r = r.unwrap_or_else(|| {
+            Err(crate::errors::internal_error(
+                "internal error in quadrs: a run has no result",
+            ))
+        });
+        match (r, mode) {
+            (Ok(v), _) => results.push(v),
+            (Err(e), Errors::Return) => results.push(e.into_value(py).into_any()),
+            (Err(e), Errors::Raise) => {
+                failed += 1;
+                first.get_or_insert(e);
+            }
+        }
+    }
+    if let Some(e) = first {
+        if failed > 1 {
+            let v = e.value(py);
+            if v.hasattr("add_note")? {
+                v.call_method1(
+                    "add_note",
+                    (format!(
+                        "{} more configurations failed; errors=\"return\" returns every \
+                         result and failure in place",
+                        failed - 1
+                    ),),
+                )?;
+            }
+        }
+        return Err(e);
+    }
+    Ok(results)
 }

@@ -2,7 +2,10 @@
 by python_tests/test_stubs.py)."""
 
 from os import PathLike
-from typing import Any, Dict, Iterable, List, Literal, Mapping, Optional, Sequence, Tuple, Union
+from typing import (
+    Any, Dict, Iterable, List, Literal, Mapping, NoReturn, Optional, Sequence, Tuple, Union,
+    overload,
+)
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -128,6 +131,10 @@ class Params:
         """Per-rotor thrust at hover, m g / 4 (N)."""
     def to_dict(self) -> Dict[str, float]: ...
     def __eq__(self, other: object, /) -> bool: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        """Pickle support: the nine fields (every protocol)."""
+    @classmethod
+    def _from_state(cls, state: Any) -> "Params": ...
 
 @final
 class SimResult:
@@ -181,6 +188,10 @@ class SimResult:
     def save_csv(self, path: Union[str, "PathLike[str]"]) -> None:
         """One CSV row per control step; OSError if the path cannot be written."""
     def __len__(self) -> int: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        """Pickle support: every array bit for bit, the metrics and the outcome."""
+    @classmethod
+    def _from_state(cls, state: Any) -> "SimResult": ...
 
 def dynamics(
     x: ArrayLike,
@@ -230,13 +241,44 @@ def simulate(
     noise_sigma (N), band_rms (3,) N, band_cutoff (Hz). Others go to the controller.
     """
 
+@overload
 def simulate_many(
-    configs: Iterable[Mapping[str, Any]], workers: Optional[int] = None
-) -> List[SimResult]:
+    configs: Iterable[Mapping[str, Any]],
+    workers: Optional[int] = None,
+    *,
+    client: Optional[Any] = None,
+    progress: Optional[bool] = None,
+    errors: Literal["raise"] = "raise",
+    batch_size: Optional[int] = None,
+) -> List[SimResult]: ...
+@overload
+def simulate_many(
+    configs: Iterable[Mapping[str, Any]],
+    workers: Optional[int] = None,
+    *,
+    client: Optional[Any] = None,
+    progress: Optional[bool] = None,
+    errors: Literal["raise", "return"] = "raise",
+    batch_size: Optional[int] = None,
+) -> List[Any]:
     """Run many simulate() configurations in parallel (at most 256 workers), results in
-    order; Ctrl-C cancels the remaining runs. SizeLimitError beyond 256 workers or 8 GiB
+    order and identical to one-by-one simulate() calls (but the measured compute times);
+    Ctrl-C cancels the remaining runs. SizeLimitError beyond 256 workers or 8 GiB
     for the whole call (logs, their numpy copies, 8 kB a run, and the controllers alive at
-    once: an MPC takes 100 kB per horizon step)."""
+    once: an MPC takes 100 kB per horizon step).
+
+    client: a dask.distributed.Client: the runs go to its workers as tasks of
+        `batch_size` consecutive configurations (default: about 4 tasks per worker
+        thread), `workers` threads each, gathered in order; the same results bit for bit
+        (docs/sweeps.md). ImportError naming `pip install "quadrs[distributed]"` without
+        Dask. A worker lost mid-sweep loses nothing (Dask reruns its tasks).
+    progress: a progress bar on stderr (tqdm); None: when stderr is a terminal; no bar
+        and no error without tqdm.
+    errors: "raise" (a failing configuration raises its error, naming its index, after
+        every run) or "return" (SimResults, with the exception object of each failing
+        configuration in its place).
+    batch_size: configurations per task with `client` (int >= 1); unused without one.
+    """
 
 def available_controllers() -> List[str]:
     """Controller names this build can run."""
@@ -277,6 +319,9 @@ class Lqr:
     def set_reference(self, rows: ArrayLike) -> None:
         """Track rows (n, 7) [x y z vx vy vz yaw], one per control period (MPC: per stage)
         from the next step; fewer rows hold the last."""
+    def __reduce__(self) -> NoReturn:
+        """Not picklable: TypeError (it holds the state of its run; send its
+        configuration instead)."""
 
 @final
 class Ndi:
@@ -300,6 +345,9 @@ class Ndi:
     def set_reference(self, rows: ArrayLike) -> None:
         """Track rows (n, 7) [x y z vx vy vz yaw], one per control period (MPC: per stage)
         from the next step; fewer rows hold the last."""
+    def __reduce__(self) -> NoReturn:
+        """Not picklable: TypeError (it holds the state of its run; send its
+        configuration instead)."""
 
 @final
 class Andi:
@@ -331,6 +379,9 @@ class Andi:
     def set_reference(self, rows: ArrayLike) -> None:
         """Track rows (n, 7) [x y z vx vy vz yaw], one per control period (MPC: per stage)
         from the next step; fewer rows hold the last."""
+    def __reduce__(self) -> NoReturn:
+        """Not picklable: TypeError (it holds the state of its run; send its
+        configuration instead)."""
 
 @final
 class Mpc:
@@ -392,6 +443,9 @@ class Mpc:
     def set_reference(self, rows: ArrayLike) -> None:
         """Track rows (n, 7) [x y z vx vy vz yaw], one per control period (MPC: per stage)
         from the next step; fewer rows hold the last."""
+    def __reduce__(self) -> NoReturn:
+        """Not picklable: TypeError (it holds the state of its run; send its
+        configuration instead)."""
 
 @final
 class WindUkf:
@@ -417,6 +471,9 @@ class WindUkf:
     @property
     def wind(self) -> _F64:
         """(3,) N."""
+    def __reduce__(self) -> NoReturn:
+        """Not picklable: TypeError (it holds the state of its run; send its
+        configuration instead)."""
 
 @final
 class BoundResult:
@@ -442,6 +499,10 @@ class BoundResult:
         """(12, 12) sampled closed-loop matrix."""
     @property
     def controller(self) -> str: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        """Pickle support: every array bit for bit."""
+    @classmethod
+    def _from_state(cls, state: Any) -> "BoundResult": ...
 
 def ultimate_bound(
     controller: str,
@@ -450,11 +511,21 @@ def ultimate_bound(
     seed: int = 0,
     hover: Optional[ArrayLike] = None,
     settle: float = 5.0,
+    *,
+    workers: Optional[int] = None,
+    client: Optional[Any] = None,
+    progress: Optional[bool] = None,
+    batch_size: Optional[int] = None,
     **options: Any,
 ) -> BoundResult:
     """Ultimate-bound sweep over sigmas (N); GIL released, Ctrl-C stops it. Every other
     keyword is a controller option, as in simulate (horizon, state_constraints, fast_path
-    for the MPC, measurement "full" | "report" for ANDI, ...)."""
+    for the MPC, measurement "full" | "report" for ANDI, ...).
+
+    workers: threads running the sigmas (default: one per core; at most 256); the result
+        does not depend on it. client, progress, batch_size: as in simulate_many (tasks
+        of `batch_size` consecutive sigmas; the same result bit for bit).
+    """
 
 @final
 class EnvelopeResult:
@@ -495,6 +566,10 @@ class EnvelopeResult:
     @property
     def summary(self) -> Dict[str, Dict[str, Union[int, float]]]: ...
     def __len__(self) -> int: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        """Pickle support: every array and list as it is."""
+    @classmethod
+    def _from_state(cls, state: Any) -> "EnvelopeResult": ...
 
 def envelope(
     controller: str,
@@ -505,7 +580,15 @@ def envelope(
     duration: float = 25.0,
     motor_tau: float = 0.0,
     workers: Optional[int] = None,
+    *,
+    client: Optional[Any] = None,
+    progress: Optional[bool] = None,
+    batch_size: Optional[int] = None,
     **options: Any,
 ) -> EnvelopeResult:
     """Flight-envelope study (docs/envelope.md): seeded hard starts plus named corners, each
-    judged against the controller's nominal run; GIL released, Ctrl-C stops it."""
+    judged against the controller's nominal run; GIL released, Ctrl-C stops it.
+
+    client, progress, batch_size: as in simulate_many (tasks of `batch_size` consecutive
+    starts, `workers` threads each; the same result bit for bit).
+    """
