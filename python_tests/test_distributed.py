@@ -200,8 +200,9 @@ def test_a_worker_killed_mid_sweep_loses_nothing(client):
     assert "address" in killed, "no worker was killed"
     for i, (a, b) in enumerate(zip(local, remote)):
         assert_same_run(a, b, f"configs[{i}]")
-    # the nanny restarts the killed worker: the next tests have two again
+    # the nanny restarts the killed worker: the next tests have two again, one of them new
     client.wait_for_workers(2, timeout=60)
+    assert pids[killed["address"]] not in client.run(os.getpid).values()
 
 
 def test_ctrl_c_cancels_the_remaining_tasks(client):

@@ -23,7 +23,10 @@ Errors form one tree (every class is importable from ``quadrs``)::
 
 Long calls (``simulate``, ``simulate_many``, ``ultimate_bound``, building an ``Mpc``,
 a long ``Mpc.control`` step, ``SimResult.save_csv``) run with the GIL released and stop
-on Ctrl-C with ``KeyboardInterrupt``. Sizes taken from the input are checked against
+on Ctrl-C with ``KeyboardInterrupt``. The sweeps (``simulate_many``, ``envelope``,
+``ultimate_bound``) also run on a Dask cluster (``client=``, the ``distributed`` extra;
+docs/sweeps.md), show a progress bar (``progress=``, tqdm) and, for ``simulate_many``,
+return failures in place (``errors="return"``); their results and ``Params`` pickle. Sizes taken from the input are checked against
 stated limits (README, "Errors and interrupts") before anything is allocated.
 """
 
