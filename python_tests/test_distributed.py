@@ -97,6 +97,18 @@ def test_simulate_many_on_the_cluster_equals_local(client):
             assert_same_run(a, b, f"configs[{i}], batch_size={batch_size}")
 
 
+def test_a_client_by_address_works_the_same(client):
+    """Client("tcp://host:port"), as against a `dask scheduler` on another machine."""
+    import distributed
+
+    address = client.scheduler.address
+    assert address.startswith("tcp://127.0.0.1:")
+    local = quadrs.simulate_many(CONFIGS[:3])
+    with distributed.Client(address) as by_address:
+        for a, b in zip(local, quadrs.simulate_many(CONFIGS[:3], client=by_address)):
+            assert_same_run(a, b)
+
+
 def test_envelope_on_the_cluster_equals_local(client):
     kw = dict(starts=5, corners=True, duration=6.0, seed=3)
     local = quadrs.envelope("lqr", **kw)
