@@ -168,8 +168,12 @@ def test_errors_return_gives_failures_in_place(where, request):
     with pytest.raises(quadrs.ConfigError, match=r"^configs\[1\]: .*bogus") as e:
         quadrs.simulate_many([BAD[i] for i in (0, 3, 2, 3)], **kw)
     if sys.version_info >= (3, 11):
-        assert e.value.__notes__ == ['1 more configurations failed; errors="return" returns '
+        assert e.value.__notes__ == ['1 more configuration failed; errors="return" returns '
                                      'every result and failure in place']
+    with pytest.raises(quadrs.ConfigError) as e:
+        quadrs.simulate_many([BAD[3]] * 3, **kw)
+    if sys.version_info >= (3, 11):
+        assert e.value.__notes__[0].startswith("2 more configurations failed")
 
 
 def test_errors_must_be_raise_or_return():

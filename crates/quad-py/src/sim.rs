@@ -1180,9 +1180,10 @@ fn finish(
                 v.call_method1(
                     "add_note",
                     (format!(
-                        "{} more configurations failed; errors=\"return\" returns every \
+                        "{} more configuration{} failed; errors=\"return\" returns every \
                          result and failure in place",
-                        failed - 1
+                        failed - 1,
+                        if failed == 2 { "" } else { "s" }
                     ),),
                 )?;
             }
