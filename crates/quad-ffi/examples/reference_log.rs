@@ -24,6 +24,7 @@ use quad_ctrl::{Controller, Observation};
 use quad_dyn::{rk4_step, AnyReference, Input, Params, Quadrotor, State};
 use std::fmt::Write as _;
 use std::io::Write as _;
+use std::time::Instant;
 
 const DT: f64 = 0.02;
 const PLANT_DT: f64 = 0.001;
@@ -64,13 +65,20 @@ fn figure8(steps: usize) -> String {
         Mpc::new(model, AnyReference::default(), MpcSettings::default()).expect("default settings");
     let mut x = State::zeros();
     let mut out = String::new();
+    let mut step_time = 0.0;
     for k in 0..steps {
         let t = k as f64 * DT;
+        let t0 = Instant::now();
         let u = mpc.control(t, &x).expect("finite state");
+        step_time += t0.elapsed().as_secs_f64();
         assert_eq!(mpc.last_status(), MpcStatus::Solved, "step {k}");
         line(&mut out, "mpc", k, &u);
         x = plant(&model, &x, &u, t, gust);
     }
+    eprintln!(
+        "reference_log figure8: {steps} steps, mean step {:.2} us",
+        1e6 * step_time / steps as f64
+    );
     out
 }
 
