@@ -11,6 +11,8 @@
 //! so the impulse each rotor delivers over the step is exact.
 
 use crate::error::DynError;
+#[cfg(not(feature = "std"))]
+use crate::math::Float as _;
 use crate::state::Input;
 
 /// First-order rotor lag with time constant `tau` (s); `tau = 0` passes the command through.

@@ -1,6 +1,9 @@
 //! Linearization about hover and zero-order-hold discretization.
 
+#[cfg(feature = "alloc")]
 use crate::error::{check_finite, check_positive, DynError};
+#[cfg(not(feature = "std"))]
+use crate::math::Float as _;
 use crate::model::Quadrotor;
 use crate::state::{Input, MatA, MatB, State, IDX_EUL, IDX_RATE, IDX_VEL, NU, NX};
 use nalgebra::{SMatrix, Vector3};
@@ -98,6 +101,7 @@ pub fn expm<const N: usize>(m: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
     sum
 }
 
+#[cfg(feature = "alloc")]
 /// Zero-order-hold discretization at step `dt` (s): `Ad = e^{A dt}`,
 /// `Bd = int_0^dt e^{A s} ds B`, computed as one exponential of the block matrix
 /// `[[A, B], [0, 0]] dt`.
@@ -112,6 +116,7 @@ pub fn discretize<const N: usize, const M: usize>(
     Ok(discretize_unchecked(a, b, dt))
 }
 
+#[cfg(feature = "alloc")]
 /// [`discretize`] without argument checks. The block exponential is formed by
 /// augmenting with M extra states; done with dynamic storage only at setup.
 fn discretize_unchecked<const N: usize, const M: usize>(
@@ -130,6 +135,7 @@ fn discretize_unchecked<const N: usize, const M: usize>(
     (ad, bd)
 }
 
+#[cfg(feature = "alloc")]
 fn expm_dyn(m: &nalgebra::DMatrix<f64>) -> nalgebra::DMatrix<f64> {
     let norm = m.abs().row_sum().max();
     let mut squarings = 0u32;
@@ -152,6 +158,7 @@ fn expm_dyn(m: &nalgebra::DMatrix<f64>) -> nalgebra::DMatrix<f64> {
     sum
 }
 
+#[cfg(feature = "alloc")]
 /// The hover model discretized at `dt` (s): `(Ad, Bd)`.
 pub fn discrete_hover_model(
     model: &Quadrotor,

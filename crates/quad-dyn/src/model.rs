@@ -11,6 +11,8 @@
 //! equals Newton–Euler rigid-body dynamics `I w' = M - w x I w`; see `docs/model.md`.
 
 use crate::error::{check_finite, DynError};
+#[cfg(not(feature = "std"))]
+use crate::math::Float as _;
 use crate::mixer::Mixer;
 use crate::params::Params;
 use crate::state::{Input, State, IDX_EUL, IDX_RATE, IDX_VEL, NU, NX};

@@ -1,6 +1,8 @@
 //! Physical parameters (the report's Table 3.1).
 
 use crate::error::DynError;
+#[cfg(not(feature = "std"))]
+use crate::math::Float as _;
 
 /// Physical parameters of the quadrotor.
 ///

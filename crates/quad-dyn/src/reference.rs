@@ -1,6 +1,8 @@
 //! Reference trajectories: the report's figure-8 (lemniscate of Bernoulli) and hover.
 
 use crate::error::{check_finite, check_positive, DynError};
+#[cfg(not(feature = "std"))]
+use crate::math::Float as _;
 use crate::state::{State, IDX_POS, IDX_VEL};
 use nalgebra::Vector3;
 

@@ -6,6 +6,8 @@
 //! step and holds it over the step.
 
 use crate::error::{check_finite, DynError};
+#[cfg(not(feature = "std"))]
+use crate::math::Float as _;
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
