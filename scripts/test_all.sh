@@ -62,6 +62,7 @@ if [ "${py_passed:-0}" -eq 0 ]; then
     py_rc=1
 fi
 
+step "the C ABI: scripts/test_ffi.sh" && bash scripts/test_ffi.sh
 if [ "$rust_rc" -ne 0 ] || [ "$py_rc" -ne 0 ]; then
     step "FAILED: cargo test exit $rust_rc ($rust_passed passed), pytest exit $py_rc ($py_passed passed)"
     grep -E '^(test .* FAILED|FAILED |ERROR )' "$cargo_log" "$py_log" >&2 || true
