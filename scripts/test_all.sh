@@ -63,9 +63,12 @@ if [ "${py_passed:-0}" -eq 0 ]; then
     py_rc=1
 fi
 
-step "the C ABI: scripts/test_ffi.sh" && bash scripts/test_ffi.sh
-if [ "$rust_rc" -ne 0 ] || [ "$py_rc" -ne 0 ]; then
-    step "FAILED: cargo test exit $rust_rc ($rust_passed passed), pytest exit $py_rc ($py_passed passed)"
+step "the C ABI: scripts/test_ffi.sh (header staleness, C/C++ builds, bit-for-bit loops, valgrind, no_std)"
+ffi_rc=0
+bash scripts/test_ffi.sh || ffi_rc=$?
+
+if [ "$rust_rc" -ne 0 ] || [ "$py_rc" -ne 0 ] || [ "$ffi_rc" -ne 0 ]; then
+    step "FAILED: cargo test exit $rust_rc ($rust_passed passed), pytest exit $py_rc ($py_passed passed), test_ffi.sh exit $ffi_rc"
     grep -E '^(test .* FAILED|FAILED |ERROR )' "$cargo_log" "$py_log" >&2 || true
     exit 1
 fi
