@@ -5,11 +5,12 @@
 #
 # 1. creates its own virtualenv (.venv, or $QUADRS_VENV) and installs the test tools
 #    from PyPI (maturin, numpy, pytest, matplotlib, mypy for stubtest, hypothesis for
-#    the fuzz of the public surface);
+#    the fuzz of the public surface, dask[distributed] and tqdm for the sweep tests);
 # 2. builds and installs the Python module exactly as a user does,
 #    `pip install ./crates/quad-py` (maturin backend, release build);
 # 3. runs `cargo test --workspace` (all members, quad-py included);
-# 4. runs pytest (python_tests/, against the installed module).
+# 4. runs pytest (python_tests/, against the installed module);
+# 5. runs scripts/test_ffi.sh (the C ABI from C and C++, valgrind, quad-dyn no_std).
 # Exits non-zero on any failure, and also when a step ran no tests at all.
 set -euo pipefail
 cd "$(dirname "$0")/.."
