@@ -554,6 +554,7 @@ CONTROLLER_OPTIONS = {
         "min_vertical_force": dict(ok=(0.5, 1.0), bad=(0.0, 1.5, NAN)),
         "max_rate": RATE, "max_yaw_rate": RATE,
         "accel_filter_hz": dict(ok=(0.0, 10.0), bad=(-1.0, NAN, INF), extreme=(1e300, 1e-300)),
+        "attitude_feedforward": BOOL,
     },
     "mpc": {
         "horizon": dict(ok=(1, 2, 5, 10, 20), bad=(0, -1, 10001, 2**70), typ=(2.5, "5", None)),
@@ -581,6 +582,7 @@ CONTROLLER_OPTIONS["andi"] = dict(
     CONTROLLER_OPTIONS["ndi"],
     measurement=dict(ok=("full", "report"), bad=("gps", "")),
     wind_compensation=BOOL,
+    wind_model=dict(ok=("integrated", "random_walk"), bad=("gauss", "")),
 )
 CONTROLLERS = ("lqr", "ndi", "andi", "mpc", "open_loop")
 OPTION_STRATEGIES = {c: {n: opt(**spec) for n, spec in pool.items()}

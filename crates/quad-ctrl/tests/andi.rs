@@ -32,11 +32,11 @@ fn s1_targets_and_better_than_ndi_in_x() {
         mse[0], mse[1], mse[2], m.max_error[0], m.max_error[1], m.max_error[2], m.rpm_range.0,
         m.rpm_range.1, m.wind_est_rms.unwrap_or(f64::NAN)
     );
-    // measured (docs/controllers.md): 1.1e-4, 8.6e-5, 7.5e-5; target 0.02 on every axis
+    // measured (docs/controllers.md): 1.4e-4, 7.5e-5, 7.0e-5; target 0.02 on every axis
     for i in 0..3 {
         assert!(mse[i] < 4e-4, "axis {i}: mse {}", mse[i]);
     }
-    // wind estimate after the 10 s transient: measured 0.118 N, target 0.3 N
+    // wind estimate after the 10 s transient: measured 0.037 N, target 0.3 N
     let w = ra.metrics.wind_est_rms.unwrap();
     assert!(w < 0.3, "wind-estimate rms {w}");
 
@@ -48,8 +48,15 @@ fn s1_targets_and_better_than_ndi_in_x() {
     .unwrap();
     let rn = simulate(&mut ndi, &sc).unwrap();
     println!("NDI S1 x mse {:.3e} m^2 (true state)", rn.metrics.mse[0]);
-    // same gains; estimation plus compensation must beat true-state NDI where the wind blows
-    assert_eq!(andi.settings().ndi, *ndi.settings());
+    // NDI's inner loop and z gains, a slower x/y outer loop (the hover wobble); estimation
+    // plus compensation must still beat true-state NDI where the wind blows
+    let (a, n) = (andi.settings().ndi, *ndi.settings());
+    assert_eq!(
+        (a.att_kp, a.att_kd, a.att_ki),
+        (n.att_kp, n.att_kd, n.att_ki)
+    );
+    assert_eq!((a.kp[2], a.kv[2], a.ki[2]), (n.kp[2], n.kv[2], n.ki[2]));
+    assert!(a.kp[0] < n.kp[0] && a.kv[0] < n.kv[0]);
     assert!(
         mse[0] < 0.75 * rn.metrics.mse[0],
         "andi x {} vs ndi x {}",

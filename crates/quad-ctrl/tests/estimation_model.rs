@@ -5,8 +5,8 @@ use nalgebra::{SMatrix, Vector3};
 use quad_ctrl::estimation::ukf::{map_set, sigma_points, ProcessModel, SigmaPoints};
 use quad_ctrl::estimation::SensorNoise;
 use quad_ctrl::estimation::{
-    AugState, AugmentedModel, BlockSigmas, MeasurementSet, WindUkf, WindUkfSettings, FACTOR_ORDER,
-    IDX_WIND, NZ,
+    AugState, AugmentedModel, BlockSigmas, IrwModel, IrwState, MeasurementSet, WindModel, WindUkf,
+    WindUkfSettings, FACTOR_ORDER, FACTOR_ORDER_IRW, IDX_WIND, IDX_WIND_RATE, NZ, NZI,
 };
 use quad_ctrl::CtrlError;
 use quad_dyn::{rk4_step, Params, Quadrotor, State};
@@ -211,4 +211,117 @@ fn settings_are_validated() {
         MeasurementSet::Report
     );
     assert!(MeasurementSet::from_name("gps").is_err());
+}
+
+fn tilted_irw_state() -> IrwState {
+    let mut z = IrwState::zeros();
+    z.fixed_rows_mut::<NZ>(0).copy_from(&tilted_state());
+    z.fixed_rows_mut::<3>(IDX_WIND_RATE)
+        .copy_from(&Vector3::new(0.4, -0.7, 0.2));
+    z
+}
+
+#[test]
+fn irw_structured_set_propagation_equals_point_by_point_rk4() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for substeps in [1, 3] {
+        let im = IrwModel {
+            base: AugmentedModel {
+                model: model(),
+                substeps,
+            },
+        };
+        let u = im.base.model.hover_input() + quad_dyn::Input::new(0.1, -0.05, 0.2, 0.0);
+        for _ in 0..10 {
+            let a = SMatrix::<f64, NZI, NZI>::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal));
+            let p = a * a.transpose() * 0.01 + SMatrix::<f64, NZI, NZI>::identity() * 1e-3;
+            let o = FACTOR_ORDER_IRW;
+            let pp = SMatrix::<f64, NZI, NZI>::from_fn(|i, j| p[(o[i], o[j])]);
+            let lp = pp.cholesky().unwrap().unpack();
+            let mut s = SMatrix::<f64, NZI, NZI>::zeros();
+            for i in 0..NZI {
+                for j in 0..NZI {
+                    s[(o[i], j)] = lp[(i, j)];
+                }
+            }
+            let xs = sigma_points(&tilted_irw_state(), &s, 4.0);
+            let fast = im.propagate_set(&xs, &u, 0.02);
+            let slow = map_set(&xs, |x| im.propagate(x, &u, 0.02));
+            let d = (fast.plus - slow.plus)
+                .amax()
+                .max((fast.minus - slow.minus).amax())
+                .max((fast.center - slow.center).amax());
+            assert!(d < 1e-12, "substeps {substeps}: differs by {d}");
+        }
+    }
+}
+
+/// Against the 1 ms plant under the force ramp `F + D t` (sampled at each plant step's
+/// midpoint): the period's mean force makes the velocity exact to the ramp's
+/// curvature-free order; the force moves by `D dt`, the rate is held.
+#[test]
+fn irw_step_matches_the_1ms_plant_under_a_force_ramp() {
+    let m = model();
+    let im = IrwModel {
+        base: AugmentedModel {
+            model: m,
+            substeps: 1,
+        },
+    };
+    let z = tilted_irw_state();
+    let u = m.hover_input() * 1.3 + quad_dyn::Input::new(0.05, -0.05, 0.02, 0.0);
+    let zf = im.propagate(&z, &u, 0.02);
+    let f0 = z.fixed_rows::<3>(IDX_WIND).into_owned();
+    let d = z.fixed_rows::<3>(IDX_WIND_RATE).into_owned();
+    let mut x: State = z.fixed_rows::<12>(0).into_owned();
+    for k in 0..20 {
+        let f = f0 + d * ((k as f64 + 0.5) * 1e-3);
+        x = rk4_step(&m, &x, &u, &f, 1e-3);
+    }
+    let e = (zf.fixed_rows::<12>(0) - x).amax();
+    assert!(e < 1e-6, "20 ms RK4 vs 20 x 1 ms: {e}");
+    assert!((zf.fixed_rows::<3>(IDX_WIND) - (f0 + d * 0.02)).amax() < 1e-15);
+    assert_eq!(zf.fixed_rows::<3>(IDX_WIND_RATE), d);
+}
+
+#[test]
+fn wind_model_settings_are_validated_and_named() {
+    let m = model();
+    let ok = WindUkfSettings::integrated();
+    assert!(ok.validate().is_ok());
+    assert_eq!(ok.dim(), NZI);
+    assert_eq!(WindUkfSettings::default().dim(), NZ);
+    for (rate_noise, initial_rate_sigma) in [
+        (0.0, 0.5),
+        (0.1, -1.0),
+        (f64::NAN, 0.5),
+        (0.1, f64::INFINITY),
+    ] {
+        let s = WindUkfSettings {
+            wind_model: WindModel::IntegratedRandomWalk {
+                rate_noise,
+                initial_rate_sigma,
+            },
+            ..ok
+        };
+        assert!(matches!(
+            s.validate(),
+            Err(CtrlError::InvalidSetting {
+                name: "wind_model",
+                ..
+            })
+        ));
+        assert!(WindUkf::new(m, s, State::zeros()).is_err());
+    }
+    for w in [WindModel::RandomWalk, WindModel::INTEGRATED_DEFAULT] {
+        assert_eq!(WindModel::from_name(w.name()).unwrap(), w);
+    }
+    assert!(WindModel::from_name("gauss").is_err());
+    // the 18-state filter reports the [x; F] part, and its rate
+    let mut f = WindUkf::new(m, ok, State::zeros()).unwrap();
+    f.predict(&m.hover_input()).unwrap();
+    f.update(&State::zeros()).unwrap();
+    assert_eq!(f.augmented_state().len(), NZ);
+    assert_eq!(f.covariance().nrows(), NZ);
+    assert!(f.wind_rate().norm() < 1e-2 && f.is_finite());
 }

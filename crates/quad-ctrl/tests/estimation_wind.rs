@@ -189,3 +189,43 @@ fn s1_report_set_cannot_split_tilt_from_wind() {
     );
     assert!(e_full.xy().norm() < 0.1 * mg, "{e_full:?}");
 }
+
+/// The integrated random walk (ANDI's filter, [`WindUkfSettings::integrated`]) on the
+/// same open-loop S1 run: it follows the gust better than the report's random walk
+/// although its random walks are far slower, and at hover in still air its wind
+/// estimate moves much less (what the hover wobble needs).
+#[test]
+fn integrated_random_walk_tracks_the_gust_and_is_quieter_at_hover() {
+    let (rms_rw, _, _) = run(WindUkfSettings::default(), 100.0);
+    let (rms_irw, _, ctrl) = run(WindUkfSettings::integrated(), 100.0);
+    eprintln!("S1 wind RMS error after 10 s: random walk {rms_rw:.4} N, integrated {rms_irw:.4} N");
+    assert_eq!(ctrl.errors, 0);
+    assert_eq!(ctrl.ukf.recoveries(), 0);
+    assert!(rms_irw < rms_rw, "{rms_irw} vs {rms_rw}");
+    let spread = |settings| {
+        let scenario = Scenario {
+            duration: 20.0,
+            wind: quad_ctrl::sim::scenario::WindSpec::None,
+            reference: quad_dyn::AnyReference::Hover(
+                quad_dyn::Hover::new(Vector3::zeros(), 0.0).unwrap(),
+            ),
+            ..Scenario::s1()
+        };
+        let (_, _, _, log) = run_from(settings, scenario, State::zeros());
+        let w = log.wind_est.as_ref().unwrap();
+        let (mut s, mut n) = (0.0, 0.0);
+        for (t, we) in log.t.iter().zip(w) {
+            if *t >= 5.0 {
+                s += we[0] * we[0] + we[1] * we[1];
+                n += 2.0;
+            }
+        }
+        (s / n).sqrt()
+    };
+    let (h_rw, h_irw) = (
+        spread(WindUkfSettings::default()),
+        spread(WindUkfSettings::integrated()),
+    );
+    eprintln!("hover, no wind: horizontal wind-estimate RMS random walk {h_rw:.4} N, integrated {h_irw:.4} N");
+    assert!(h_irw < 0.5 * h_rw, "{h_irw} vs {h_rw}");
+}

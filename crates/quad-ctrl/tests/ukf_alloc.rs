@@ -1,7 +1,7 @@
 //! The UKF's predict and update perform no heap allocation (counting allocator).
 
 use quad_ctrl::estimation::SensorNoise;
-use quad_ctrl::estimation::{MeasurementSet, WindUkf, WindUkfSettings};
+use quad_ctrl::estimation::{MeasurementSet, WindModel, WindUkf, WindUkfSettings};
 use quad_ctrl::sim::sensors::Sensors;
 use quad_dyn::{Params, Quadrotor, State};
 
@@ -19,9 +19,15 @@ fn wind_ukf_steps_allocate_nothing() {
     assert!(n >= 1);
     drop(v);
     let model = Quadrotor::new(Params::default()).unwrap();
-    for set in MeasurementSet::ALL {
+    for (set, wind_model) in MeasurementSet::ALL.into_iter().flat_map(|s| {
+        [
+            (s, WindModel::RandomWalk),
+            (s, WindModel::INTEGRATED_DEFAULT),
+        ]
+    }) {
         let settings = WindUkfSettings {
             measurement: set,
+            wind_model,
             ..WindUkfSettings::default()
         };
         let mut ukf = WindUkf::new(model, settings, State::zeros()).unwrap();
@@ -35,6 +41,7 @@ fn wind_ukf_steps_allocate_nothing() {
                 ukf.update(&y).unwrap();
                 std::hint::black_box(ukf.wind());
                 std::hint::black_box(ukf.covariance());
+                std::hint::black_box(ukf.wind_rate());
             }
         });
         assert_eq!(n, 0, "{set:?}: {n} allocations in 50 steps");
@@ -44,8 +51,7 @@ fn wind_ukf_steps_allocate_nothing() {
             bad[3] = f64::NAN;
             assert!(ukf.update(&bad).is_err());
             assert!(ukf.predict(&(u * f64::NAN)).is_err());
-            ukf.inner_mut()
-                .set_covariance_unchecked(-nalgebra::SMatrix::<f64, 15, 15>::identity());
+            ukf.set_covariance_unchecked(-1.0);
             ukf.predict(&u).unwrap();
             ukf.update(&State::zeros()).unwrap();
         });

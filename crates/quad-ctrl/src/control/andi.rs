@@ -1,14 +1,17 @@
-//! Adaptive NDI (ANDI), the report's chapter 6.3: [`Ndi`] with the same gains, run
-//! on the estimates of the 15-state wind UKF ([`WindUkf`]), with the estimated wind
-//! force compensated.
+//! Adaptive NDI (ANDI), the report's chapter 6.3: [`Ndi`] with NDI's inner loop and a
+//! slower horizontal outer loop ([`AndiSettings::default_ndi`]), run on the estimates of
+//! the wind UKF ([`WindUkf`], by default the 18-state integrated-random-walk model,
+//! [`WindUkfSettings::integrated`]), with the estimated wind force compensated and its
+//! estimated rate fed forward into the attitude.
 //!
 //! # Law
 //! At every control instant `t_k`, with only `obs.measurement` and `obs.last_input`:
 //! 1. `predict(u_{k-1})` with the thrusts applied over the last period (skipped at
 //!    the first instant, when nothing has been applied yet);
 //! 2. `update(y_k)` with the noisy measurement;
-//! 3. the NDI law ([`Ndi::command`]) on the estimate `x_hat` with the estimated wind
-//!    `F_hat` compensated. Eq. 6.18-6.20 in exact force-vector form: the commanded
+//! 3. the NDI law ([`Ndi::command_with_wind_rate`]) on the estimate `x_hat` with the
+//!    estimated wind `F_hat` compensated (and its rate `D_hat` in the attitude
+//!    feed-forward). Eq. 6.18-6.20 in exact force-vector form: the commanded
 //!    force is `F = m (a_d + g e3) + A v_hat - F_hat`, so `F_hat` enters the attitude
 //!    reference (6.19-6.20) through the direction of `F` and the thrust (6.18) through
 //!    the `vz` row of the inversion, whose drift `f(x_hat)` holds `F_hat / m`.
@@ -36,9 +39,11 @@ use quad_dyn::{AnyReference, Input, Quadrotor, State};
 /// Settings of [`Andi`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AndiSettings {
-    /// NDI gains and limits. Default: [`NdiSettings::default`] (the same gains as NDI).
+    /// NDI gains and limits. Default: [`AndiSettings::default_ndi`] (NDI's, with a
+    /// slower horizontal outer loop).
     pub ndi: NdiSettings,
-    /// Filter settings. Default: [`WindUkfSettings::default`] (full measurement set).
+    /// Filter settings. Default: [`WindUkfSettings::integrated`] (full measurement set,
+    /// the wind rate estimated).
     /// `ukf.dt` must equal `ndi.dt`. The filter starts at the first measurement
     /// ([`WindEstimator`]).
     pub ukf: WindUkfSettings,
@@ -51,11 +56,31 @@ pub struct AndiSettings {
     pub wind_compensation: bool,
 }
 
+impl AndiSettings {
+    /// ANDI's NDI settings: [`NdiSettings::default`] with the horizontal outer loop
+    /// slowed to a triple pole at `w_o = 1.3` rad/s (`kp = 3 w_o^2 = 5.07`,
+    /// `kv = 3 w_o = 3.9`, `ki = w_o^3 = 2.197` on x and y; z keeps NDI's 48, 12, 64).
+    /// The horizontal gains turn the filter's velocity and wind noise into tilt
+    /// commands; the reference's acceleration and attitude motion are fed forward
+    /// ([`NdiSettings::attitude_feedforward`]), so tracking does not need the
+    /// bandwidth (docs/controllers.md, "ANDI at hover").
+    pub fn default_ndi() -> NdiSettings {
+        let w: f64 = 1.3;
+        let d = NdiSettings::default();
+        NdiSettings {
+            kp: Vector3::new(3.0 * w * w, 3.0 * w * w, d.kp[2]),
+            kv: Vector3::new(3.0 * w, 3.0 * w, d.kv[2]),
+            ki: Vector3::new(w * w * w, w * w * w, d.ki[2]),
+            ..d
+        }
+    }
+}
+
 impl Default for AndiSettings {
     fn default() -> Self {
         Self {
-            ndi: NdiSettings::default(),
-            ukf: WindUkfSettings::default(),
+            ndi: Self::default_ndi(),
+            ukf: WindUkfSettings::integrated(),
             x0: State::zeros(),
             wind_compensation: true,
         }
@@ -150,12 +175,14 @@ impl Controller for Andi {
     fn step(&mut self, t: f64, obs: &Observation) -> Result<Input, CtrlError> {
         self.wind
             .observe(&obs.measurement, &obs.last_input, &self.last_cmd);
-        let wind = if self.settings.wind_compensation {
-            self.wind.wind()
+        let (wind, wind_rate) = if self.settings.wind_compensation {
+            (self.wind.wind(), self.wind.filter().wind_rate())
         } else {
-            Vector3::zeros()
+            (Vector3::zeros(), Vector3::zeros())
         };
-        let u = self.ndi.command(t, &self.wind.state(), &wind)?;
+        let u = self
+            .ndi
+            .command_with_wind_rate(t, &self.wind.state(), &wind, &wind_rate)?;
         self.last_cmd = u;
         Ok(u)
     }

@@ -54,7 +54,11 @@
 //!
 //! identical to the PD `Kp_a (eta* - eta) - Kd_a eta'` while the rate it asks for,
 //! `(Kp_a / Kd_a) (eta* - eta)`, is within `max_rate` (rad/s); beyond, large attitude
-//! errors are closed at that rate instead of by a saturated high-gain PD.
+//! errors are closed at that rate instead of by a saturated high-gain PD. With
+//! [`NdiSettings::attitude_feedforward`] the rate and acceleration of the attitude the
+//! reference's own force asks for are added (`+ eta'_ff` inside the saturation,
+//! `+ eta''_ff` outside), so the attitude follows the reference's manoeuvre without
+//! the PD's lag; zero at a hover point.
 //!
 //! and the rows `vz, phidot, thetadot, psidot` of `x' = f(x) + g(x) u`
 //! ([`Quadrotor::drift`], [`Quadrotor::input_matrix`]) form an invertible 4x4 map
@@ -125,6 +129,14 @@ pub struct NdiSettings {
     /// 0 turns it off. Default 0 (NDI on the true state needs none; ANDI's default sets
     /// one against the estimate's noise, docs/controllers.md).
     pub accel_filter_hz: f64,
+    /// Feed the reference's attitude motion forward into the inner loop (default true):
+    /// the attitude `eta_ff(t)` that the reference's own force
+    /// `m (acc* + g e3) + A v* - F_w_est` asks for is differentiated (central
+    /// differences over one control period) and its rate is added to the rate command,
+    /// its acceleration to the pseudo-control, so the attitude follows the reference's
+    /// manoeuvre without the inner loop's lag (`2 / w_i` = 0.1 s with the default gains).
+    /// Zero at a hover point; off on a step whose command was tilt-limited.
+    pub attitude_feedforward: bool,
     /// Smallest vertical component of the commanded force, as a fraction of `m g`, in (0, 1]. Default 0.1.
     pub min_vertical_force: f64,
     /// Rotor limits the allocation respects. Default: [`RotorLimits::default`] (S1's plant limits).
@@ -149,6 +161,7 @@ impl Default for NdiSettings {
             max_rate: DEFAULT_MAX_RATE,
             max_yaw_rate: DEFAULT_MAX_YAW_RATE,
             accel_filter_hz: 0.0,
+            attitude_feedforward: true,
             min_vertical_force: 0.1,
             limits: RotorLimits::default(),
             dt: 0.02,
@@ -285,6 +298,21 @@ fn clamp_integral(i: &Vector3<f64>, ki: &Vector3<f64>, limit: f64) -> Vector3<f6
     })
 }
 
+/// The attitude `[phi, theta, psi]` (rad) that points body z along the force `f` (N,
+/// inertial) at yaw `yaw` (rad); `None` when `f` has no upward component.
+#[inline]
+fn attitude_of(f: &Vector3<f64>, yaw: f64) -> Option<Vector3<f64>> {
+    let n = f.norm();
+    if !(n.is_finite() && f[2] > 0.0) {
+        return None;
+    }
+    let b = f / n;
+    let (sp, cp) = yaw.sin_cos();
+    let phi = (b[0] * sp - b[1] * cp).clamp(-1.0, 1.0).asin();
+    let theta = (b[0] * cp + b[1] * sp).atan2(b[2]);
+    Some(Vector3::new(phi, theta, yaw))
+}
+
 impl Ndi {
     /// Build the controller; fails if the settings are invalid.
     pub fn new(
@@ -349,8 +377,23 @@ impl Ndi {
         x: &State,
         wind_est: &Vector3<f64>,
     ) -> Result<Input, CtrlError> {
+        self.command_with_wind_rate(t, x, wind_est, &Vector3::zeros())
+    }
+
+    /// [`Ndi::command`] with the estimated rate of the external force `wind_rate`
+    /// (N/s, inertial) fed forward into the attitude
+    /// ([`NdiSettings::attitude_feedforward`]: the force the reference asks for at
+    /// `t +- dt` holds `wind_est +- wind_rate dt`). Fails only on non-finite data.
+    pub fn command_with_wind_rate(
+        &mut self,
+        t: f64,
+        x: &State,
+        wind_est: &Vector3<f64>,
+        wind_rate: &Vector3<f64>,
+    ) -> Result<Input, CtrlError> {
         check_obs("state", x.as_slice())?;
         check_obs("wind estimate", wind_est.as_slice())?;
+        check_obs("wind rate estimate", wind_rate.as_slice())?;
         if !t.is_finite() {
             return Err(CtrlError::NonFiniteObservation { what: "time" });
         }
@@ -413,19 +456,30 @@ impl Ndi {
         let phi_ref = (b[0] * sp - b[1] * cp).clamp(-1.0, 1.0).asin();
         let theta_ref = (b[0] * cp + b[1] * sp).atan2(b[2]);
         let att_ref = Vector3::new(phi_ref, theta_ref, r.yaw);
+        let (rate_ff, accel_ff) = if s.attitude_feedforward && !tilt_limited {
+            self.attitude_feedforward(t, wind_est, wind_rate)
+        } else {
+            (Vector3::zeros(), Vector3::zeros())
+        };
 
         // Inner loop: pseudo-control on z (through F_z) and the Euler angles.
         let mut e_att = att_ref - eul;
         e_att[2] = wrap_angle(e_att[2]);
-        let rate_des = s.att_kp.component_div(&s.att_kd).component_mul(&e_att);
+        let rate_des = s.att_kp.component_div(&s.att_kd).component_mul(&e_att) + rate_ff;
         let rate_cmd = Vector3::new(
             rate_des[0].clamp(-s.max_rate, s.max_rate),
             rate_des[1].clamp(-s.max_rate, s.max_rate),
             rate_des[2].clamp(-s.max_yaw_rate, s.max_yaw_rate),
         );
         let rate_limited = rate_cmd != rate_des;
-        let v_eta =
-            s.att_kd.component_mul(&(rate_cmd - rates)) + s.att_ki.component_mul(&self.int_att);
+        let accel_ff = if rate_limited {
+            Vector3::zeros()
+        } else {
+            accel_ff
+        };
+        let v_eta = s.att_kd.component_mul(&(rate_cmd - rates))
+            + s.att_ki.component_mul(&self.int_att)
+            + accel_ff;
 
         // Exact inversion on the actuated rows, eq. 5.2.
         let fx = self.model.drift(x, wind_est);
@@ -487,6 +541,41 @@ impl Ndi {
         };
         debug_assert!(u.iter().all(|a| a.is_finite()));
         Ok(u)
+    }
+
+    /// Rate and acceleration (rad/s, rad/s^2) of the attitude that the reference's own
+    /// force (with the wind estimate moving at `wind_rate`) asks for ([`NdiSettings::attitude_feedforward`]), by central differences
+    /// over one control period `h`; zero where that attitude is undefined (a reference
+    /// accelerating down at `g` or more) or non-finite.
+    fn attitude_feedforward(
+        &self,
+        t: f64,
+        wind_est: &Vector3<f64>,
+        wind_rate: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let p = self.model.params();
+        let h = self.settings.dt;
+        let att = |dt: f64| {
+            let r = self.reference.sample(t + dt);
+            let w = wind_est + wind_rate * dt;
+            let f = (r.acc + Vector3::new(0.0, 0.0, p.g)) * p.mass + r.vel * p.drag - w;
+            attitude_of(&f, r.yaw)
+        };
+        let zero = (Vector3::zeros(), Vector3::zeros());
+        let (Some(a0), Some(a1), Some(a2)) = (att(-h), att(0.0), att(h)) else {
+            return zero;
+        };
+        let mut d_plus = a2 - a1;
+        let mut d_minus = a1 - a0;
+        d_plus[2] = wrap_angle(d_plus[2]);
+        d_minus[2] = wrap_angle(d_minus[2]);
+        let rate = (d_plus + d_minus) / (2.0 * h);
+        let accel = (d_plus - d_minus) / (h * h);
+        if rate.iter().chain(accel.iter()).all(|v| v.is_finite()) {
+            (rate, accel)
+        } else {
+            zero
+        }
     }
 
     /// Forget the integrators and the fallback count.

@@ -17,6 +17,6 @@ pub use observability::{
 };
 pub use wind_estimator::WindEstimator;
 pub use wind_ukf::{
-    AugCov, AugState, AugmentedModel, BlockSigmas, ProcessNoise, WindUkf, WindUkfSettings,
-    FACTOR_ORDER, IDX_WIND, NZ,
+    AugCov, AugState, AugmentedModel, BlockSigmas, IrwModel, IrwState, ProcessNoise, WindModel,
+    WindUkf, WindUkfSettings, FACTOR_ORDER, FACTOR_ORDER_IRW, IDX_WIND, IDX_WIND_RATE, NZ, NZI,
 };

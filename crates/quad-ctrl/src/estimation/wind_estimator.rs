@@ -79,7 +79,7 @@ impl WindEstimator {
             self.fallbacks += 1;
             self.skipped_updates += 1;
         }
-        let finite_estimate = self.ukf.augmented_state().iter().all(|v| v.is_finite());
+        let finite_estimate = self.ukf.is_finite();
         if !finite_estimate && finite_y && self.ukf.reset(&start).is_ok() {
             self.fallbacks += 1;
         }

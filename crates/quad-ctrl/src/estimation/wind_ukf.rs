@@ -7,7 +7,15 @@
 //! * Process model: one control period of RK4 on [`Quadrotor::derivative`] with the
 //!   rotor thrusts `u` held (zero-order hold, as the plant sees them) and `F` as the
 //!   external force, in [`WindUkfSettings::substeps`] equal steps. `F` is a random
-//!   walk: `F_{k+1} = F_k + w_F`, `w_F ~ N(0, sigma_F^2 dt I)`.
+//!   walk: `F_{k+1} = F_k + w_F`, `w_F ~ N(0, sigma_F^2 dt I)`
+//!   ([`WindModel::RandomWalk`], the report's model and the default).
+//! * [`WindModel::IntegratedRandomWalk`] (ANDI's default): the state grows by the
+//!   wind's rate `D = F'` (N/s) to 18 components, `F_{k+1} = F_k + D_k dt + w_F`,
+//!   `D_{k+1} = D_k + w_D`, and the plant step sees the period's mean force
+//!   `F_k + D_k dt / 2` (exact for the velocity under a force ramp). A ramp in the
+//!   wind is then followed without lag by a filter whose random walks are slow, so the
+//!   estimates pass far less sensor noise (docs/controllers.md, "ANDI at hover").
+//!   Every accessor below reports the `[x; F]` part; [`WindUkf::wind_rate`] the rate.
 //! * Process noise: additive, diagonal, `Q = diag(sigma^2) dt` per block
 //!   ([`ProcessNoise`], sigmas in unit/sqrt(s)).
 //! * Measurement: `y = C z + v`, `C` picks the components of a [`MeasurementSet`];
@@ -66,6 +74,83 @@ pub type AugCov = SMatrix<f64, NZ, NZ>;
 pub const IDX_WIND: usize = NX;
 const IDX_VEL: usize = 3;
 const IDX_EUL: usize = 6;
+/// Size of the state with the wind rate, `[x (12); F (3); D (3)]`
+/// ([`WindModel::IntegratedRandomWalk`]).
+pub const NZI: usize = NZ + 3;
+/// State `[x; F; D]` of [`WindModel::IntegratedRandomWalk`].
+pub type IrwState = SVector<f64, NZI>;
+/// Index of the first wind-rate component in [`IrwState`].
+pub const IDX_WIND_RATE: usize = NZ;
+/// Cholesky order of the 18-state filter (as [`FACTOR_ORDER`], the wind rate last).
+pub const FACTOR_ORDER_IRW: [usize; NZI] =
+    [6, 7, 8, 9, 10, 11, 0, 1, 2, 3, 4, 5, 12, 13, 14, 15, 16, 17];
+
+/// How the wind force evolves in the filter's model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WindModel {
+    /// `F_{k+1} = F_k + w_F` (report eq. 6.17): 15 states.
+    RandomWalk,
+    /// `F' = D`, `D` a random walk: 18 states (module documentation).
+    IntegratedRandomWalk {
+        /// Density of the wind rate's random walk (N/s per sqrt(s)), finite and > 0.
+        rate_noise: f64,
+        /// Initial standard deviation of the wind rate (N/s), finite and > 0.
+        initial_rate_sigma: f64,
+    },
+}
+
+impl WindModel {
+    /// ANDI's default: rate random walk 0.02 N/s/sqrt(s), initial rate sigma 0.5 N/s
+    /// (the S1 gust's rate peaks at 0.63 N/s; tuning in docs/controllers.md).
+    pub const INTEGRATED_DEFAULT: Self = Self::IntegratedRandomWalk {
+        rate_noise: 0.02,
+        initial_rate_sigma: 0.5,
+    };
+
+    /// Name (`"random_walk"`, `"integrated"`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::RandomWalk => "random_walk",
+            Self::IntegratedRandomWalk { .. } => "integrated",
+        }
+    }
+
+    /// Parse `"random_walk" | "integrated"` (the latter with
+    /// [`WindModel::INTEGRATED_DEFAULT`]'s parameters).
+    pub fn from_name(name: &str) -> Result<Self, CtrlError> {
+        match name {
+            "random_walk" => Ok(Self::RandomWalk),
+            "integrated" => Ok(Self::INTEGRATED_DEFAULT),
+            _ => Err(CtrlError::InvalidSetting {
+                name: "wind_model",
+                reason: "must be one of random_walk, integrated",
+            }),
+        }
+    }
+
+    fn validate(&self) -> Result<(), CtrlError> {
+        match *self {
+            Self::RandomWalk => Ok(()),
+            Self::IntegratedRandomWalk {
+                rate_noise,
+                initial_rate_sigma,
+            } => {
+                if [rate_noise, initial_rate_sigma]
+                    .iter()
+                    .all(|v| v.is_finite() && *v > 0.0)
+                {
+                    Ok(())
+                } else {
+                    Err(CtrlError::InvalidSetting {
+                        name: "wind_model",
+                        reason: "rate_noise and initial_rate_sigma must be finite and > 0",
+                    })
+                }
+            }
+        }
+    }
+}
+
 /// Cholesky order of [`WindUkf`]: attitude (angles, rates) first, then position,
 /// velocity, wind, so that the last 9 columns of the factor leave the attitude
 /// untouched (see [`AugmentedModel`]'s `propagate_set`).
@@ -142,6 +227,9 @@ pub struct WindUkfSettings {
     /// Initial standard deviations. Defaults: position 0.1 m, velocity 0.1 m/s,
     /// angles 0.02 rad, rates 0.05 rad/s, wind 2 N.
     pub initial_sigma: BlockSigmas,
+    /// How the wind evolves. Default [`WindModel::RandomWalk`] (report eq. 6.17);
+    /// ANDI uses [`WindUkfSettings::integrated`].
+    pub wind_model: WindModel,
 }
 
 impl Default for WindUkfSettings {
@@ -166,11 +254,30 @@ impl Default for WindUkfSettings {
                 rate: 0.05,
                 wind: 2.0,
             },
+            wind_model: WindModel::RandomWalk,
         }
     }
 }
 
 impl WindUkfSettings {
+    /// ANDI's filter: [`WindModel::INTEGRATED_DEFAULT`] with the wind force's own
+    /// random walk slowed from 0.3 to 0.005 N/sqrt(s) (the wind rate's walk carries
+    /// the gust) and the velocity's from 1e-2 to 1e-3 m/s/sqrt(s); the rest as
+    /// [`WindUkfSettings::default`]. Tuned on the hover wobble
+    /// and S1 (docs/controllers.md).
+    pub fn integrated() -> Self {
+        let d = Self::default();
+        Self {
+            wind_model: WindModel::INTEGRATED_DEFAULT,
+            process_noise: BlockSigmas {
+                velocity: 1e-3,
+                wind: 0.005,
+                ..d.process_noise
+            },
+            ..d
+        }
+    }
+
     /// Check every setting.
     pub fn validate(&self) -> Result<(), CtrlError> {
         if !(self.dt.is_finite() && self.dt > 0.0) {
@@ -185,7 +292,8 @@ impl WindUkfSettings {
                 reason: "must be >= 1",
             });
         }
-        self.sigma_points.weights(NZ)?;
+        self.wind_model.validate()?;
+        self.sigma_points.weights(self.dim())?;
         self.process_noise.validate("process_noise")?;
         self.initial_sigma.validate("initial_sigma")?;
         self.sensor_noise.validate()?;
@@ -199,12 +307,39 @@ impl WindUkfSettings {
         Ok(())
     }
 
-    fn q(&self, dt: f64) -> Result<Covariance<NZ>, CtrlError> {
-        Covariance::from_sigmas(&(self.process_noise.sigmas() * dt.sqrt()))
+    /// Size of the filter's state: 15, or 18 with the wind rate.
+    pub fn dim(&self) -> usize {
+        match self.wind_model {
+            WindModel::RandomWalk => NZ,
+            WindModel::IntegratedRandomWalk { .. } => NZI,
+        }
     }
 
-    fn p0(&self) -> Result<Covariance<NZ>, CtrlError> {
-        Covariance::from_sigmas(&self.initial_sigma.sigmas())
+    /// Per-component sigmas (process noise `q`, or initial `p0`) of an `N`-state filter.
+    fn sigmas<const N: usize>(&self, initial: bool) -> SVector<f64, N> {
+        let (base, rate) = match (initial, self.wind_model) {
+            (false, WindModel::IntegratedRandomWalk { rate_noise, .. }) => {
+                (self.process_noise, rate_noise)
+            }
+            (
+                true,
+                WindModel::IntegratedRandomWalk {
+                    initial_rate_sigma, ..
+                },
+            ) => (self.initial_sigma, initial_rate_sigma),
+            (false, WindModel::RandomWalk) => (self.process_noise, 1.0),
+            (true, WindModel::RandomWalk) => (self.initial_sigma, 1.0),
+        };
+        let b = base.sigmas();
+        SVector::<f64, N>::from_fn(|i, _| if i < NZ { b[i] } else { rate })
+    }
+
+    fn q<const N: usize>(&self, dt: f64) -> Result<Covariance<N>, CtrlError> {
+        Covariance::from_sigmas(&(self.sigmas::<N>(false) * dt.sqrt()))
+    }
+
+    fn p0<const N: usize>(&self) -> Result<Covariance<N>, CtrlError> {
+        Covariance::from_sigmas(&self.sigmas::<N>(true))
     }
 }
 
@@ -292,18 +427,79 @@ impl AugmentedModel {
     }
 }
 
+/// The 18-state process model of [`WindModel::IntegratedRandomWalk`]: RK4 of the
+/// quadrotor with the period's mean force `F + D dt / 2` held, then `F += D dt`, `D`
+/// constant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IrwModel {
+    /// The 15-state model (quadrotor and substeps).
+    pub base: AugmentedModel,
+}
+
+impl ProcessModel<NZI> for IrwModel {
+    type Input = Input;
+
+    fn propagate(&self, z: &IrwState, u: &Input, dt: f64) -> IrwState {
+        let d = z.fixed_rows::<3>(IDX_WIND_RATE).into_owned();
+        let f = z.fixed_rows::<3>(IDX_WIND).into_owned() + d * (0.5 * dt);
+        let mut x: State = z.fixed_rows::<NX>(0).into_owned();
+        let n = self.base.substeps.max(1);
+        let h = dt / n as f64;
+        for _ in 0..n {
+            x = quad_dyn::rk4_step(&self.base.model, &x, u, &f, h);
+        }
+        let mut out = *z;
+        out.fixed_rows_mut::<NX>(0).copy_from(&x);
+        for a in 0..3 {
+            out[IDX_WIND + a] += d[a] * dt;
+        }
+        out
+    }
+
+    fn input_is_finite(&self, u: &Input) -> bool {
+        u.iter().all(|v| v.is_finite())
+    }
+
+    /// The shortcut of [`AugmentedModel`]'s `propagate_set`: a point with the centre's
+    /// angles and rates differs from it linearly, with the force offset
+    /// `dF + dD dt / 2` held over the period.
+    fn propagate_set(&self, xs: &SigmaSet<NZI, NZI>, u: &Input, dt: f64) -> SigmaSet<NZI, NZI> {
+        let c = self.propagate(&xs.center, u, dt);
+        let phi = self.base.translational_map(dt);
+        let att0 = xs.center.fixed_rows::<6>(IDX_EUL);
+        let map = |x: &IrwState| -> IrwState {
+            if x.fixed_rows::<6>(IDX_EUL) == att0 {
+                let d = x - xs.center;
+                let mut y = c;
+                for a in 0..3 {
+                    let df = d[IDX_WIND + a] + d[IDX_WIND_RATE + a] * (0.5 * dt);
+                    let dz = Vector3::new(d[a], d[IDX_VEL + a], df);
+                    y[a] += phi.row(0).dot(&dz.transpose());
+                    y[IDX_VEL + a] += phi.row(1).dot(&dz.transpose());
+                    y[IDX_WIND + a] = x[IDX_WIND + a] + x[IDX_WIND_RATE + a] * dt;
+                    y[IDX_WIND_RATE + a] = x[IDX_WIND_RATE + a];
+                }
+                y
+            } else {
+                self.propagate(x, u, dt)
+            }
+        };
+        map_set(xs, map)
+    }
+}
+
 /// Linear selection `y = z[idx]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Select<const M: usize>([usize; M]);
 
-impl<const M: usize> MeasurementModel<NZ, M> for Select<M> {
+impl<const N: usize, const M: usize> MeasurementModel<N, M> for Select<M> {
     #[inline]
-    fn measure(&self, z: &AugState) -> SVector<f64, M> {
+    fn measure(&self, z: &SVector<f64, N>) -> SVector<f64, M> {
         SVector::<f64, M>::from_fn(|i, _| z[self.0[i]])
     }
 
-    fn linear_map(&self) -> Option<SMatrix<f64, M, NZ>> {
-        let mut h = SMatrix::<f64, M, NZ>::zeros();
+    fn linear_map(&self) -> Option<SMatrix<f64, M, N>> {
+        let mut h = SMatrix::<f64, M, N>::zeros();
         for (row, &i) in self.0.iter().enumerate() {
             h[(row, i)] = 1.0;
         }
@@ -311,21 +507,83 @@ impl<const M: usize> MeasurementModel<NZ, M> for Select<M> {
     }
 }
 
-/// The 15-state wind-estimating UKF (report ch. 6.3) on [`AugmentedModel`].
+/// One filter of either size with its noise covariances.
+#[derive(Debug, Clone, PartialEq)]
+struct Part<const N: usize> {
+    ukf: Ukf<N>,
+    q: Covariance<N>,
+    p0: Covariance<N>,
+}
+
+impl<const N: usize> Part<N> {
+    fn new(settings: &WindUkfSettings, x0: &State, order: [usize; N]) -> Result<Self, CtrlError> {
+        let p0 = settings.p0::<N>()?;
+        let ukf =
+            Ukf::new(augment::<N>(x0)?, p0, settings.sigma_points)?.with_factor_order(order)?;
+        Ok(Self {
+            ukf,
+            q: settings.q::<N>(settings.dt)?,
+            p0,
+        })
+    }
+
+    fn update(
+        &mut self,
+        set: MeasurementSet,
+        y_full: &State,
+        r_report: &Covariance<6>,
+        r_full: &Covariance<12>,
+    ) -> Result<f64, CtrlError> {
+        match set {
+            MeasurementSet::Report => {
+                let y = SVector::<f64, 6>::from_fn(|i, _| y_full[REPORT_IDX[i]]);
+                self.ukf.update(&Select(REPORT_IDX), &y, r_report)
+            }
+            MeasurementSet::Full => {
+                let y = SVector::<f64, 12>::from_fn(|i, _| y_full[FULL_IDX[i]]);
+                self.ukf.update(&Select(FULL_IDX), &y, r_full)
+            }
+        }
+    }
+
+    fn predict_dt<F: ProcessModel<N, Input = Input>>(
+        &mut self,
+        model: &F,
+        u: &Input,
+        dt: f64,
+        nominal_dt: f64,
+    ) -> Result<(), CtrlError> {
+        if (dt - nominal_dt).abs() <= 0.0 {
+            self.ukf.predict(model, u, dt, &self.q)
+        } else {
+            let q = self.q.scaled(dt / nominal_dt)?;
+            self.ukf.predict(model, u, dt, &q)
+        }
+    }
+}
+
+/// The filter of either wind model.
+#[derive(Debug, Clone, PartialEq)]
+enum Filter {
+    Rw(Part<NZ>),
+    Irw(Part<NZI>),
+}
+
+/// The wind-estimating UKF (report ch. 6.3): 15 states on [`AugmentedModel`], or 18
+/// on [`IrwModel`] ([`WindUkfSettings::wind_model`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct WindUkf {
-    ukf: Ukf<NZ>,
+    filter: Filter,
     process: AugmentedModel,
     settings: WindUkfSettings,
-    q: Covariance<NZ>,
-    p0: Covariance<NZ>,
     r_report: Covariance<6>,
     r_full: Covariance<12>,
     last_nis: f64,
 }
 
 impl WindUkf {
-    /// A filter at state `x0` with zero wind and the initial covariance of `settings`.
+    /// A filter at state `x0` with zero wind (and wind rate) and the initial covariance
+    /// of `settings`.
     pub fn new(model: Quadrotor, settings: WindUkfSettings, x0: State) -> Result<Self, CtrlError> {
         settings.validate()?;
         let s = settings.sensor_noise.sigmas();
@@ -335,17 +593,18 @@ impl WindUkf {
             Covariance::from_sigmas(&SVector::<f64, 6>::from_fn(|i, _| pick(REPORT_IDX[i])))?;
         let r_full =
             Covariance::from_sigmas(&SVector::<f64, 12>::from_fn(|i, _| pick(FULL_IDX[i])))?;
-        let p0 = settings.p0()?;
-        let ukf =
-            Ukf::new(augment(&x0)?, p0, settings.sigma_points)?.with_factor_order(FACTOR_ORDER)?;
+        let filter = match settings.wind_model {
+            WindModel::RandomWalk => Filter::Rw(Part::new(&settings, &x0, FACTOR_ORDER)?),
+            WindModel::IntegratedRandomWalk { .. } => {
+                Filter::Irw(Part::new(&settings, &x0, FACTOR_ORDER_IRW)?)
+            }
+        };
         Ok(Self {
-            ukf,
+            filter,
             process: AugmentedModel {
                 model,
                 substeps: settings.substeps,
             },
-            q: settings.q(settings.dt)?,
-            p0,
             r_report,
             r_full,
             settings,
@@ -359,8 +618,16 @@ impl WindUkf {
     /// `theta = +-pi/2`, which only a covariance grown by tens of seconds of
     /// predicts without updates reaches; the next update shrinks it again.
     pub fn predict(&mut self, u: &Input) -> Result<(), CtrlError> {
-        self.ukf
-            .predict(&self.process, u, self.settings.dt, &self.q)
+        let dt = self.settings.dt;
+        self.predict_nominal(u, dt)
+    }
+
+    fn predict_nominal(&mut self, u: &Input, dt: f64) -> Result<(), CtrlError> {
+        let nominal = self.settings.dt;
+        match &mut self.filter {
+            Filter::Rw(f) => f.predict_dt(&self.process, u, dt, nominal),
+            Filter::Irw(f) => f.predict_dt(&IrwModel { base: self.process }, u, dt, nominal),
+        }
     }
 
     /// Time update over `dt` (s), the process noise scaled to `dt`.
@@ -371,23 +638,17 @@ impl WindUkf {
                 reason: "must be finite and > 0",
             });
         }
-        let q = self.q.scaled(dt / self.settings.dt)?;
-        self.ukf.predict(&self.process, u, dt, &q)
+        self.predict_nominal(u, dt)
     }
 
     /// Measurement update with a measurement in state layout; only the components
     /// of the configured set are used (and must be finite; the others may hold
     /// anything, NaN included). State unchanged on error.
     pub fn update(&mut self, y_full: &State) -> Result<(), CtrlError> {
-        let nis = match self.settings.measurement {
-            MeasurementSet::Report => {
-                let y = SVector::<f64, 6>::from_fn(|i, _| y_full[REPORT_IDX[i]]);
-                self.ukf.update(&Select(REPORT_IDX), &y, &self.r_report)?
-            }
-            MeasurementSet::Full => {
-                let y = SVector::<f64, 12>::from_fn(|i, _| y_full[FULL_IDX[i]]);
-                self.ukf.update(&Select(FULL_IDX), &y, &self.r_full)?
-            }
+        let set = self.settings.measurement;
+        let nis = match &mut self.filter {
+            Filter::Rw(f) => f.update(set, y_full, &self.r_report, &self.r_full)?,
+            Filter::Irw(f) => f.update(set, y_full, &self.r_report, &self.r_full)?,
         };
         self.last_nis = nis;
         Ok(())
@@ -395,34 +656,65 @@ impl WindUkf {
 
     /// Estimated quadrotor state.
     pub fn state(&self) -> State {
-        self.ukf.state().fixed_rows::<NX>(0).into_owned()
+        self.augmented_state().fixed_rows::<NX>(0).into_owned()
     }
 
     /// Estimated external (wind) force (N, inertial).
     pub fn wind(&self) -> Vector3<f64> {
-        self.ukf.state().fixed_rows::<3>(IDX_WIND).into_owned()
+        self.augmented_state()
+            .fixed_rows::<3>(IDX_WIND)
+            .into_owned()
     }
 
-    /// Estimated augmented state `[x; F]`.
+    /// Estimated rate of the wind force (N/s, inertial); zero with
+    /// [`WindModel::RandomWalk`].
+    pub fn wind_rate(&self) -> Vector3<f64> {
+        match &self.filter {
+            Filter::Rw(_) => Vector3::zeros(),
+            Filter::Irw(f) => f.ukf.state().fixed_rows::<3>(IDX_WIND_RATE).into_owned(),
+        }
+    }
+
+    /// Estimated augmented state `[x; F]` (the wind rate, if any: [`WindUkf::wind_rate`]).
     pub fn augmented_state(&self) -> AugState {
-        *self.ukf.state()
+        match &self.filter {
+            Filter::Rw(f) => *f.ukf.state(),
+            Filter::Irw(f) => f.ukf.state().fixed_rows::<NZ>(0).into_owned(),
+        }
     }
 
-    /// Covariance of the augmented state.
+    /// Covariance of the augmented state `[x; F]`.
     pub fn covariance(&self) -> AugCov {
-        *self.ukf.covariance()
+        match &self.filter {
+            Filter::Rw(f) => *f.ukf.covariance(),
+            Filter::Irw(f) => f.ukf.covariance().fixed_view::<NZ, NZ>(0, 0).into_owned(),
+        }
+    }
+
+    /// Whether the estimate (wind rate included) is finite.
+    pub fn is_finite(&self) -> bool {
+        match &self.filter {
+            Filter::Rw(f) => f.ukf.state().iter().all(|v| v.is_finite()),
+            Filter::Irw(f) => f.ukf.state().iter().all(|v| v.is_finite()),
+        }
     }
 
     /// Restart at `x0` with zero wind and the initial covariance; counters cleared.
     pub fn reset(&mut self, x0: &State) -> Result<(), CtrlError> {
-        self.ukf.reset(augment(x0)?, self.p0)?;
+        match &mut self.filter {
+            Filter::Rw(f) => f.ukf.reset(augment::<NZ>(x0)?, f.p0)?,
+            Filter::Irw(f) => f.ukf.reset(augment::<NZI>(x0)?, f.p0)?,
+        }
         self.last_nis = 0.0;
         Ok(())
     }
 
     /// Covariance repairs (jitter or reset) since construction or the last reset.
     pub fn recoveries(&self) -> u64 {
-        self.ukf.recoveries()
+        match &self.filter {
+            Filter::Rw(f) => f.ukf.recoveries(),
+            Filter::Irw(f) => f.ukf.recoveries(),
+        }
     }
 
     /// Normalized innovation squared of the last update (chi-square with
@@ -436,27 +728,30 @@ impl WindUkf {
         &self.settings
     }
 
-    /// The process model.
+    /// The 15-state process model (the 18-state one is [`IrwModel`] around it).
     pub fn process_model(&self) -> &AugmentedModel {
         &self.process
     }
 
-    /// The generic filter underneath.
-    pub fn inner(&self) -> &Ukf<NZ> {
-        &self.ukf
-    }
-
-    /// Mutable access to the generic filter (e.g. to inject a covariance in tests).
-    pub fn inner_mut(&mut self) -> &mut Ukf<NZ> {
-        &mut self.ukf
+    /// Overwrite the whole covariance with `scale` times the identity, unchecked (a
+    /// non-positive `scale` makes it invalid: how tests exercise the recovery).
+    pub fn set_covariance_unchecked(&mut self, scale: f64) {
+        match &mut self.filter {
+            Filter::Rw(f) => f
+                .ukf
+                .set_covariance_unchecked(SMatrix::<f64, NZ, NZ>::identity() * scale),
+            Filter::Irw(f) => f
+                .ukf
+                .set_covariance_unchecked(SMatrix::<f64, NZI, NZI>::identity() * scale),
+        }
     }
 }
 
-fn augment(x0: &State) -> Result<AugState, CtrlError> {
+fn augment<const N: usize>(x0: &State) -> Result<SVector<f64, N>, CtrlError> {
     if !x0.iter().all(|v| v.is_finite()) {
         return Err(CtrlError::NonFiniteObservation { what: "state" });
     }
-    let mut z = AugState::zeros();
+    let mut z = SVector::<f64, N>::zeros();
     z.fixed_rows_mut::<NX>(0).copy_from(x0);
     Ok(z)
 }

@@ -15,8 +15,12 @@
 //!   `max_correction_speed`, `max_rate`, `max_yaw_rate`.
 //! * `ndi`: `kp`, `kv`, `ki`, `att_kp`, `att_kd`, `att_ki` (3 each, or one number),
 //!   `integral_limit`, `max_correction_speed`, `att_integral_limit`, `max_tilt`,
-//!   `max_rate`, `max_yaw_rate`, `accel_filter_hz`, `min_vertical_force`.
-//! * `andi`: the `ndi` options, `measurement` (`"full"` | `"report"`), `wind_compensation`.
+//!   `max_rate`, `max_yaw_rate`, `accel_filter_hz`, `min_vertical_force`,
+//!   `attitude_feedforward`.
+//! * `andi`: the `ndi` options (defaults: [`AndiSettings::default`]), `measurement`
+//!   (`"full"` | `"report"`), `wind_compensation`, `wind_model` (`"integrated"`:
+//!   [`WindUkfSettings::integrated`], the default | `"random_walk"`: the report's
+//!   eq. 6.17 with [`WindUkfSettings::default`]'s random walks).
 //! * `mpc`: `horizon`, `state_constraints`, `vz_max`, `vz_soft`, `soft_penalty`, `q` (12),
 //!   `r` (4), `relative_to_reference`, `tol`, `max_iter`, `time_limit`,
 //!   `iterative_refinement`, `fast_path`, `admm_max_iter`, `admm_sigma`, `offset_free`,
@@ -37,7 +41,7 @@ use crate::control::ndi::{Ndi, NdiSettings};
 use crate::control::open_loop::{OpenLoop, OpenLoopSettings};
 use crate::control::Controller;
 use crate::error::CtrlError;
-use crate::estimation::{MeasurementSet, SensorNoise};
+use crate::estimation::{MeasurementSet, SensorNoise, WindModel, WindUkfSettings};
 use crate::sim::Scenario;
 use nalgebra::Vector3;
 use quad_dyn::{AnyReference, Params, Quadrotor, RotorLimits, State, NU, NX};
@@ -229,7 +233,11 @@ impl ControllerSpec {
             ControllerKind::Ndi => Self::Ndi(ndi),
             ControllerKind::Andi => {
                 let mut s = AndiSettings {
-                    ndi,
+                    ndi: NdiSettings {
+                        dt: setup.dt,
+                        limits: setup.limits,
+                        ..AndiSettings::default_ndi()
+                    },
                     x0: setup.x0,
                     ..AndiSettings::default()
                 };
@@ -288,6 +296,16 @@ impl ControllerSpec {
                 }
                 if let Some(w) = options.take_bool("wind_compensation")? {
                     s.wind_compensation = w;
+                }
+                if let Some(m) = options.take_str("wind_model")? {
+                    // each model with its own tuning of the wind's random walks
+                    let tuned = match WindModel::from_name(&m)? {
+                        WindModel::RandomWalk => WindUkfSettings::default(),
+                        WindModel::IntegratedRandomWalk { .. } => WindUkfSettings::integrated(),
+                    };
+                    s.ukf.wind_model = tuned.wind_model;
+                    s.ukf.process_noise = tuned.process_noise;
+                    s.ukf.initial_sigma = tuned.initial_sigma;
                 }
             }
             Self::Mpc(s) => apply_mpc(&mut options, s)?,
@@ -369,6 +387,9 @@ fn apply_ndi(o: &mut Options, s: &mut NdiSettings) -> Result<(), FactoryError> {
         if let Some(v) = o.take_vec::<3>(key)? {
             *field = v3(v);
         }
+    }
+    if let Some(v) = o.take_bool("attitude_feedforward")? {
+        s.attitude_feedforward = v;
     }
     for (key, field) in [
         ("integral_limit", &mut s.integral_limit),

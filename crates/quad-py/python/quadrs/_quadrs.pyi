@@ -303,7 +303,11 @@ class Ndi:
 
 @final
 class Andi:
-    """Adaptive NDI: NDI on the wind UKF's estimates with wind compensation."""
+    """Adaptive NDI: NDI on the wind UKF's estimates with wind compensation.
+
+    ``**gains`` takes the Ndi options (ANDI's own defaults: slower x/y outer loop)
+    plus ``wind_model`` ("integrated": the wind rate estimated, the default;
+    "random_walk": report eq. 6.17)."""
 
     def __new__(
         cls,
