@@ -562,8 +562,10 @@ impl<const N: usize> Part<N> {
     }
 }
 
-/// The filter of either wind model.
+/// The filter of either wind model. (Built once per filter and used in place on the
+/// real-time path, so the variants are not boxed: no allocation, no indirection.)
 #[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::large_enum_variant)]
 enum Filter {
     Rw(Part<NZ>),
     Irw(Part<NZI>),
