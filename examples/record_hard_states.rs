@@ -1,0 +1,237 @@
+//! Hard MPC states, recorded and replayed (issue 12).
+//!
+//! ```text
+//! cargo run --release --example record_hard_states -- record [seconds] [random]
+//! cargo run --release --example record_hard_states -- measure [N ...]
+//! ```
+//!
+//! `record` flies, for each horizon N = 50, 100, 200, the named corner starts of the
+//! envelope study (`quad_ctrl::studies::envelope`, default settings: hover at (0, 0, 10) m,
+//! S1's gust) and the first `random` (default 4) of its seeded random starts, each for
+//! `seconds` (default 2) of closed loop with `MpcSettings { horizon: N, ..default }`
+//! (soft vz bound, tilt and rate bounds on), and writes every control instant `(t, x)` to
+//! `benches/data/hard_states_N<N>.txt` (format: `benches/data/hard_states.rs`).
+//! Deterministic: same code, same files.
+//!
+//! `measure` replays them in one run, per horizon: the default MPC (fast path with
+//! Clarabel behind it) and Clarabel only on the recording's configuration (control +
+//! state constraints), warm (a reset MPC at the start of each flight, then its states in
+//! order, as in flight); the fast path also cold (a reset before every state) and on
+//! control constraints only. It prints per-state median / p99 / worst wall-clock step
+//! time (`Mpc::control`, `Instant` around each call), path counts, Clarabel's iterations
+//! per call (deterministic: a machine-independent measure of the work) and fallbacks.
+
+#[path = "../benches/data/hard_states.rs"]
+mod hard_states;
+
+use hard_states::HardStates;
+use quad_ctrl::control::mpc::fast::FastOutcome;
+use quad_ctrl::control::mpc::{Mpc, MpcSettings};
+use quad_ctrl::sim::simulate;
+use quad_ctrl::studies::envelope::{starts, EnvelopeSettings, StartKind};
+use quad_ctrl::Controller;
+use quad_dyn::{AnyReference, Quadrotor};
+use std::fmt::Write as _;
+use std::time::Instant;
+
+type Res<T> = Result<T, Box<dyn std::error::Error>>;
+
+const HORIZONS: [usize; 3] = [50, 100, 200];
+
+fn record(seconds: f64, random: usize) -> Res<()> {
+    let es = EnvelopeSettings {
+        starts: random,
+        ..EnvelopeSettings::default()
+    };
+    let AnyReference::Hover(h) = es.reference else {
+        return Err("the envelope study's default reference is a hover point".into());
+    };
+    let all = starts(&es);
+    for n in HORIZONS {
+        let mut text = String::new();
+        writeln!(
+            text,
+            "# hard MPC states (issue 12): `cargo run --release --example record_hard_states -- record {seconds} {random}`"
+        )?;
+        writeln!(
+            text,
+            "# horizon {n}, MpcSettings::default() otherwise (soft vz 1.5 m/s, tilt and rate bounds on);"
+        )?;
+        writeln!(
+            text,
+            "# envelope study defaults (seed 0, S1 gust), {random} random starts + the named corners, {seconds} s each"
+        )?;
+        writeln!(text, "# seq kind t x0..x11")?;
+        writeln!(
+            text,
+            "reference {} {} {} {}",
+            h.pos[0], h.pos[1], h.pos[2], h.yaw
+        )?;
+        let mut total = 0;
+        let mut ri = 0;
+        for (seq, st) in all.iter().enumerate() {
+            let kind = if st.kind == StartKind::Random {
+                ri += 1;
+                format!("random{}", ri - 1)
+            } else {
+                st.kind.as_str().to_string()
+            };
+            let mut sc = es.scenario(st);
+            sc.duration = seconds;
+            let model = Quadrotor::new(sc.params)?;
+            let settings = MpcSettings {
+                horizon: n,
+                ..MpcSettings::default()
+            };
+            let mut mpc = Mpc::new(model, sc.reference, settings)?;
+            let run = simulate(&mut mpc, &sc)?;
+            for (t, x) in run.log.t.iter().zip(run.log.x.iter()) {
+                write!(text, "{seq} {kind} {t}")?;
+                for v in x.iter() {
+                    write!(text, " {v}")?;
+                }
+                writeln!(text)?;
+                total += 1;
+            }
+            let p = mpc.path_counts();
+            eprintln!(
+                "N={n} {kind}: {} states, paths unconstrained {} active set {} clarabel {}, fallbacks {}",
+                run.log.t.len(),
+                p.unconstrained,
+                p.active_set,
+                p.clarabel,
+                mpc.status_counts().fallbacks()
+            );
+        }
+        let path = hard_states::path(n);
+        std::fs::write(&path, text)?;
+        eprintln!("wrote {total} states to {}", path.display());
+    }
+    Ok(())
+}
+
+fn stats(times: &mut [f64]) -> (f64, f64, f64) {
+    times.sort_by(|a, b| a.total_cmp(b));
+    let pct = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize] * 1e3;
+    (pct(0.5), pct(0.99), pct(1.0))
+}
+
+fn measure(horizons: &[usize]) -> Res<()> {
+    println!("| N | config | start | solver | states | median / p99 / worst (ms) | fast-path answers | Clarabel calls | Clarabel iterations per call: median / max | fallbacks |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    // (config, state constraints, cold, fast path): the Clarabel-only replays are the
+    // expensive ones (tens of ms per state at N = 200), so only the recording's own
+    // configuration, warm, gets one.
+    let runs = [
+        ("control+state", true, false, true),
+        ("control+state", true, false, false),
+        ("control+state", true, true, true),
+        ("control only", false, false, true),
+    ];
+    for &n in horizons {
+        let data = hard_states::load(n)?;
+        for (config, state_constraints, cold, fast_path) in runs {
+            let settings = MpcSettings {
+                horizon: n,
+                state_constraints,
+                fast_path,
+                ..MpcSettings::default()
+            };
+            let r = run_counts(&data, settings, cold)?;
+            let mut t = r.times;
+            let (med, p99, worst) = stats(&mut t);
+            let mut its = r.clarabel_iterations;
+            its.sort_unstable();
+            let (its_med, its_max) = if its.is_empty() {
+                (0, 0)
+            } else {
+                (its[its.len() / 2], its[its.len() - 1])
+            };
+            println!(
+                "| {n} | {config} | {} | {} | {} | {med:.3} / {p99:.2} / {worst:.2} | {} | {} | {its_med} / {its_max} | {} |",
+                if cold { "cold" } else { "warm" },
+                if fast_path { "fast path" } else { "Clarabel only" },
+                t.len(),
+                r.fast,
+                r.clarabel,
+                r.fallbacks
+            );
+            if !r.declined.is_empty() {
+                eprintln!(
+                    "N={n} {config} cold={cold}: fast path declined {:?}",
+                    r.declined
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+struct Replay {
+    /// Why the fast path declined, with counts.
+    declined: std::collections::BTreeMap<String, u64>,
+    times: Vec<f64>,
+    fast: u64,
+    clarabel: u64,
+    clarabel_iterations: Vec<u32>,
+    fallbacks: u64,
+}
+
+fn run_counts(data: &HardStates, settings: MpcSettings, cold: bool) -> Res<Replay> {
+    let model = Quadrotor::new(quad_ctrl::sim::Scenario::s1().params)?;
+    let mut mpc = Mpc::new(model, data.reference, settings)?;
+    let mut r = Replay {
+        declined: Default::default(),
+        times: Vec::with_capacity(data.len()),
+        fast: 0,
+        clarabel: 0,
+        clarabel_iterations: Vec::new(),
+        fallbacks: 0,
+    };
+    for f in &data.flights {
+        mpc.reset();
+        for (t, x) in &f.states {
+            if cold {
+                mpc.reset();
+            }
+            let before = (mpc.path_counts(), mpc.status_counts());
+            let start = Instant::now();
+            let u = mpc.control(*t, x)?;
+            r.times.push(start.elapsed().as_secs_f64());
+            if !u.iter().all(|v| v.is_finite()) {
+                return Err("non-finite command".into());
+            }
+            let (p, s) = (mpc.path_counts(), mpc.status_counts());
+            r.fast +=
+                (p.unconstrained + p.active_set) - (before.0.unconstrained + before.0.active_set);
+            if let Some(FastOutcome::Declined(why)) = mpc.last_fast_outcome() {
+                *r.declined.entry(format!("{why:?}")).or_default() += 1;
+            }
+            if p.clarabel > before.0.clarabel {
+                r.clarabel += 1;
+                r.clarabel_iterations.push(mpc.qp_solution().iterations);
+            }
+            r.fallbacks += s.fallbacks() - before.1.fallbacks();
+        }
+    }
+    Ok(r)
+}
+
+fn main() -> Res<()> {
+    let args: Vec<String> = std::env::args().collect();
+    match args.get(1).map(String::as_str) {
+        Some("record") => {
+            let seconds: f64 = args.get(2).map(|s| s.parse()).transpose()?.unwrap_or(2.0);
+            let random: usize = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(4);
+            record(seconds, random)
+        }
+        Some("measure") => {
+            let hs: Vec<usize> = args[2..]
+                .iter()
+                .map(|s| s.parse())
+                .collect::<Result<_, _>>()?;
+            measure(if hs.is_empty() { &HORIZONS } else { &hs })
+        }
+        _ => Err("usage: record_hard_states record [seconds] [random] | measure [N ...]".into()),
+    }
+}
