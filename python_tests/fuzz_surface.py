@@ -563,7 +563,9 @@ CONTROLLER_OPTIONS = {
         "soft_penalty": dict(ok=(1e4, 100.0), bad=(0.0, -1.0, NAN), extreme=(1e300, 1e-300)),
         "tol": dict(ok=(1e-8, 1e-11), bad=(0.0, 1.0, 2.0, NAN), extreme=(1e-300, 0.5)),
         "max_iter": dict(ok=(50, 100), bad=(0, -1, 2**40), extreme=(1,)),
+        "deadline": dict(ok=(INF, 0.01), bad=(0.0, -1.0, NAN), extreme=(1e-12, 1e-6)),
         "time_limit": dict(ok=(INF, 0.01), bad=(0.0, -1.0, NAN), extreme=(1e-12,)),
+        "max_work": dict(ok=(0, 1000), bad=(-1, 10**13), extreme=(1, 3)),
         "admm_max_iter": dict(ok=(0, 200), bad=(-1,), extreme=(10**5,)),
         "admm_sigma": dict(ok=(10.0, 1.0), bad=(0.0, NAN), extreme=(1e300, 1e-300)),
         "q": Q, "r": R,
@@ -594,6 +596,8 @@ def controller_options(draw, controller: str, at_most: int = 2) -> Dict[str, Arg
     pool = OPTION_STRATEGIES.get(controller, OPTION_STRATEGIES["lqr"])
     names = draw(st.lists(st.sampled_from(sorted(pool)), max_size=at_most, unique=True))
     out = {n: draw(pool[n]) for n in names}
+    if "deadline" in out and "time_limit" in out:  # the alias and its name: refused together
+        out["time_limit"] = Arg(out["time_limit"].value, "bad")
     odd = draw(st.sampled_from(["none"] * 6 + ["foreign", "typo"]))
     if odd == "typo":
         out["horizn"] = Arg(3, "bad")

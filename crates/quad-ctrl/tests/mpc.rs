@@ -310,9 +310,24 @@ fn bad_settings_and_observations_rejected() {
         ("tol", MpcSettings { tol: 0.0, ..d }),
         ("max_iter", MpcSettings { max_iter: 0, ..d }),
         (
-            "time_limit",
+            "deadline",
             MpcSettings {
-                time_limit: f64::NAN,
+                deadline: f64::NAN,
+                ..d
+            },
+        ),
+        (
+            "deadline",
+            MpcSettings {
+                deadline: -1e-3,
+                ..d
+            },
+        ),
+        ("deadline", MpcSettings { deadline: 0.0, ..d }),
+        (
+            "max_work",
+            MpcSettings {
+                max_work: u64::MAX,
                 ..d
             },
         ),

@@ -149,3 +149,47 @@ fn fallback_path_allocates_only_clarabels_constant() {
         );
     }
 }
+
+#[test]
+fn deadline_and_work_budget_steps_allocate_nothing_of_ours() {
+    // A finite deadline and a work budget: Clarabel steps allocate its constant, steps
+    // stopped by the budget (no Clarabel solve) allocate nothing.
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let per_solve = clarabel_per_solve();
+    let model = Quadrotor::new(Params::default()).unwrap();
+    let reference = AnyReference::Figure8(Figure8::default());
+    let mut hard = State::zeros();
+    hard[2] = -8.0;
+    hard[5] = -4.0;
+    hard[6] = 0.6;
+    hard[9] = 3.0;
+    for (deadline, max_work, clarabel_allowed) in
+        [(1.0, 0, true), (1.0, 1, false), (1e-9, 0, false)]
+    {
+        let settings = MpcSettings {
+            horizon: 20,
+            fast_path: true,
+            deadline,
+            max_work,
+            ..MpcSettings::default()
+        };
+        let mut mpc = Mpc::new(model, reference, settings).unwrap();
+        for k in 0..5 {
+            let before = mpc.path_counts().clarabel;
+            let (u, n) = count(|| mpc.control(0.02 * k as f64, &hard));
+            assert!(u.unwrap().iter().all(|v| v.is_finite()));
+            let called = mpc.path_counts().clarabel > before;
+            assert!(clarabel_allowed || !called);
+            let want = if called { per_solve } else { 0 };
+            if k < 2 {
+                continue; // Clarabel's first solves allocate its lazily built buffers
+            }
+            assert_eq!(
+                n,
+                want,
+                "deadline {deadline}, max_work {max_work}, step {k}: {n} allocations ({})",
+                mpc.last_status().as_str()
+            );
+        }
+    }
+}

@@ -359,15 +359,20 @@ pub struct PyMpc {
     long_steps: bool,
 }
 
-/// A bound on the work of one MPC step, `horizon x (max_iter + admm_max_iter)`: each
-/// Clarabel iteration and each ADMM iteration costs time linear in the horizon.
+/// A bound on the work of one MPC step, `horizon x (max_iter + admm_max_iter)`, or
+/// `horizon x max_work` when that work budget is smaller: each Clarabel iteration and
+/// each ADMM iteration costs time linear in the horizon.
 pub fn step_work(s: &MpcSettings) -> u128 {
     let admm = if s.fast_path {
         s.fast.admm_max_iter as u128
     } else {
         0
     };
-    (s.horizon as u128) * (u128::from(s.max_iter) + admm)
+    let mut units = u128::from(s.max_iter) + admm;
+    if s.max_work > 0 {
+        units = units.min(u128::from(s.max_work));
+    }
+    (s.horizon as u128) * units
 }
 
 /// Largest [`step_work`] of a step run inline: the defaults (100 Clarabel and 200 ADMM
@@ -483,13 +488,15 @@ impl PyMpc {
         Ok(self.lock(py)?.last_solve_time())
     }
 
-    /// What the last step applied: "not_run", "solved", "fallback_shifted", "fallback_lqr".
+    /// What the last step applied: "not_run", "solved", "fallback_shifted", "fallback_lqr",
+    /// "deadline" (the `deadline` passed first), "work_budget" (`max_work` ran out first).
     #[getter]
     fn last_status(&self, py: Python<'_>) -> PyResult<&'static str> {
         Ok(self.lock(py)?.last_status().as_str())
     }
 
-    /// Step counters: solved, fallback_shifted, fallback_lqr and failed solves by cause.
+    /// Step counters: solved, fallback_shifted, fallback_lqr, deadline, work_budget (these
+    /// add up to the steps taken) and failed solves by cause.
     #[getter]
     fn status_counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.lock(py)?.status_counts();
@@ -499,6 +506,8 @@ impl PyMpc {
                 ("solved", c.solved),
                 ("fallback_shifted", c.fallback_shifted),
                 ("fallback_lqr", c.fallback_lqr),
+                ("deadline", c.deadline),
+                ("work_budget", c.work_budget),
                 ("max_iterations", c.max_iterations),
                 ("time_limit", c.time_limit),
                 ("infeasible", c.infeasible),
@@ -565,6 +574,8 @@ impl PyMpc {
                         DeclineReason::Degenerate => "degenerate",
                         DeclineReason::NonFinite => "non_finite",
                         DeclineReason::UnsupportedRow => "unsupported_row",
+                        DeclineReason::Deadline => "deadline",
+                        DeclineReason::WorkBudget => "work_budget",
                     },
                 )?;
             }

@@ -18,7 +18,8 @@
 //!   `max_rate`, `max_yaw_rate`, `accel_filter_hz`, `min_vertical_force`.
 //! * `andi`: the `ndi` options, `measurement` (`"full"` | `"report"`), `wind_compensation`.
 //! * `mpc`: `horizon`, `state_constraints`, `vz_max`, `vz_soft`, `soft_penalty`, `q` (12),
-//!   `r` (4), `relative_to_reference`, `tol`, `max_iter`, `time_limit`,
+//!   `r` (4), `relative_to_reference`, `tol`, `max_iter`, `deadline` (s, inf: none;
+//!   alias `time_limit`, not both), `max_work` (0: none),
 //!   `iterative_refinement`, `fast_path`, `admm_max_iter`, `admm_sigma`, `offset_free`,
 //!   `tilt_constraints`, `max_tilt`, `rate_constraints`, `max_rate`, `max_yaw_rate`,
 //!   `envelope_penalty`,
@@ -435,8 +436,24 @@ fn apply_mpc(o: &mut Options, s: &mut MpcSettings) -> Result<(), FactoryError> {
             reason: format!("is too large: {v}"),
         })?;
     }
-    if let Some(v) = o.take_f64_or_inf("time_limit")? {
-        s.time_limit = v;
+    // `time_limit` is the old name of `deadline`; both at once is refused (no silent winner)
+    let deadline = o.take_f64_or_inf("deadline")?;
+    let time_limit = o.take_f64_or_inf("time_limit")?;
+    match (deadline, time_limit) {
+        (Some(_), Some(_)) => {
+            return Err(FactoryError::BadOption {
+                key: "deadline",
+                reason: "give either deadline or its alias time_limit, not both".to_string(),
+            })
+        }
+        (Some(v), None) | (None, Some(v)) => s.deadline = v,
+        (None, None) => {}
+    }
+    if let Some(v) = o.take_usize("max_work")? {
+        s.max_work = u64::try_from(v).map_err(|_| FactoryError::BadOption {
+            key: "max_work",
+            reason: format!("is too large: {v}"),
+        })?;
     }
     if let Some(v) = o.take_f64_or_inf("max_position_error")? {
         s.max_position_error = v;

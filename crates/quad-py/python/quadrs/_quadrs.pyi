@@ -365,9 +365,11 @@ class Mpc:
         """Wall time of the last QP solve (s)."""
     @property
     def last_status(self) -> str:
-        """not_run | solved | fallback_shifted | fallback_lqr."""
+        """not_run | solved | fallback_shifted | fallback_lqr | deadline | work_budget."""
     @property
-    def status_counts(self) -> Dict[str, int]: ...
+    def status_counts(self) -> Dict[str, int]:
+        """Steps per status (solved, fallback_shifted, fallback_lqr, deadline, work_budget:
+        they add up to the steps taken) and failed solves by cause."""
     @property
     def path_counts(self) -> Dict[str, int]:
         """Steps answered per path: unconstrained, active_set (fast path), clarabel (these

@@ -35,8 +35,8 @@ mod settings;
 pub use frame::QpFrame;
 pub use qp::QpLayout;
 pub use settings::{
-    MpcSettings, RowKind, StateRow, StateRows, VzBound, MAX_HORIZON, MAX_STATE_ROWS, REPORT_Q,
-    REPORT_R,
+    MpcSettings, RowKind, StateRow, StateRows, VzBound, MAX_HORIZON, MAX_STATE_ROWS, MAX_WORK,
+    REPORT_Q, REPORT_R,
 };
 
 use super::allocation::allocate;
@@ -49,14 +49,14 @@ use crate::error::{check_obs, CtrlError};
 use crate::estimation::{WindEstimator, WindUkf, WindUkfSettings};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::SolverStatus;
-use fast::{Constraint, FastMpc, FastOutcome};
+use fast::{Constraint, DeclineReason, Exhausted, FastMpc, FastOutcome, StepBudget};
 use nalgebra::{SMatrix, Vector3};
-use qp::ClarabelQp;
+use qp::{ClarabelQp, LimitHit};
 use quad_dyn::{
     discretize, linearize_hover, AnyReference, Input, MatA, MatB, Quadrotor, Reference, State, NU,
     NX,
 };
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// What the last [`Mpc`] step applied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -70,16 +70,25 @@ pub enum MpcStatus {
     FallbackShifted,
     /// The QP failed and no previous plan was left; the saturated LQR move was applied.
     FallbackLqr,
+    /// The step's [`MpcSettings::deadline`] passed before a plan was certified: the
+    /// shifted previous plan, or, when none was left, the saturated LQR move, was applied.
+    Deadline,
+    /// The step's [`MpcSettings::max_work`] ran out before a plan was certified: as on a
+    /// deadline, the shifted previous plan or the saturated LQR move was applied.
+    WorkBudget,
 }
 
 impl MpcStatus {
-    /// Lower-case name (`"not_run"`, `"solved"`, `"fallback_shifted"`, `"fallback_lqr"`).
+    /// Lower-case name (`"not_run"`, `"solved"`, `"fallback_shifted"`, `"fallback_lqr"`,
+    /// `"deadline"`, `"work_budget"`).
     pub fn as_str(&self) -> &'static str {
         match self {
             Self::NotRun => "not_run",
             Self::Solved => "solved",
             Self::FallbackShifted => "fallback_shifted",
             Self::FallbackLqr => "fallback_lqr",
+            Self::Deadline => "deadline",
+            Self::WorkBudget => "work_budget",
         }
     }
 }
@@ -138,8 +147,9 @@ impl PathCounts {
 
 /// Step counters since construction or the last [`Controller::reset`].
 ///
-/// `solved + fallback_shifted + fallback_lqr` is the number of steps; the solver-outcome
-/// counters (`max_iterations` .. `numerical`) split the fallbacks by cause.
+/// `solved + fallback_shifted + fallback_lqr + deadline + work_budget` is the number of
+/// steps; the solver-outcome counters (`max_iterations` .. `numerical`) split the
+/// fallbacks of failed Clarabel solves by cause.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct StatusCounts {
     /// Steps whose QP was solved.
@@ -148,9 +158,14 @@ pub struct StatusCounts {
     pub fallback_shifted: u64,
     /// Steps that applied the saturated LQR move.
     pub fallback_lqr: u64,
+    /// Steps whose deadline passed before a plan was certified ([`MpcStatus::Deadline`]).
+    pub deadline: u64,
+    /// Steps whose work budget ran out ([`MpcStatus::WorkBudget`]).
+    pub work_budget: u64,
     /// Failed solves: iteration limit.
     pub max_iterations: u64,
-    /// Failed solves: time limit.
+    /// Failed solves: Clarabel's time limit (its share of the deadline) ran out; the step
+    /// is also counted in `deadline`.
     pub time_limit: u64,
     /// Failed solves: primal or dual infeasible (possible with the hard vz bound).
     pub infeasible: u64,
@@ -163,12 +178,13 @@ pub struct StatusCounts {
 impl StatusCounts {
     /// Number of steps counted.
     pub fn steps(&self) -> u64 {
-        self.solved + self.fallback_shifted + self.fallback_lqr
+        self.solved + self.fallbacks()
     }
 
-    /// Number of fallback steps.
+    /// Number of steps that did not apply a plan solved at that step (fallbacks, deadline
+    /// and work-budget steps).
     pub fn fallbacks(&self) -> u64 {
-        self.fallback_shifted + self.fallback_lqr
+        self.fallback_shifted + self.fallback_lqr + self.deadline + self.work_budget
     }
 }
 
@@ -382,10 +398,17 @@ impl Mpc {
 
     /// One step of [`Mpc::control`] without the bookkeeping of the last command.
     fn solve_step(&mut self, t: f64, x: &State) -> Result<Input, CtrlError> {
+        let start = Instant::now();
         check_obs("state", x.as_slice())?;
         check_obs("time", &[t])?;
+        let deadline = self.settings.deadline;
+        let mut budget = StepBudget::new(
+            deadline
+                .is_finite()
+                .then(|| start + Duration::from_secs_f64(deadline)),
+            (self.settings.max_work > 0).then_some(self.settings.max_work),
+        );
         self.lqr.reference_mut().begin_step(t);
-        let start = Instant::now();
         self.envelope = EnvelopeState::of(x, self.settings.max_tilt, self.settings.max_rate);
         // 1. The QP data of this step (reference preview in q, Ad x0 in b; the same
         //    references, in the same frame, for the fast path).
@@ -394,7 +417,7 @@ impl Mpc {
         // 2. The certified fast path: an unconstrained or active-set plan whose KKT
         //    conditions hold is the QP's optimum; otherwise Clarabel solves.
         if self.settings.fast_path {
-            let outcome = self.fast.solve(&x0);
+            let outcome = self.fast.solve_within(&x0, &mut budget);
             self.last_fast_outcome = Some(outcome);
             match outcome {
                 FastOutcome::Unconstrained => {
@@ -416,10 +439,29 @@ impl Mpc {
                     self.last_solve_time = start.elapsed().as_secs_f64();
                     return Ok(u);
                 }
+                FastOutcome::Declined(DeclineReason::Deadline) => {
+                    return Ok(self.out_of_budget(t, x, start, Exhausted::Deadline));
+                }
+                FastOutcome::Declined(DeclineReason::WorkBudget) => {
+                    return Ok(self.out_of_budget(t, x, start, Exhausted::Work));
+                }
                 FastOutcome::Declined(_) => {}
             }
         }
-        let status = self.qp.solve();
+        // 3. Clarabel, with the time and work left.
+        let time_left = if deadline.is_finite() {
+            deadline - start.elapsed().as_secs_f64()
+        } else {
+            f64::INFINITY
+        };
+        if time_left <= 0.0 {
+            return Ok(self.out_of_budget(t, x, start, Exhausted::Deadline));
+        }
+        let iter_left = u32::try_from(budget.work_left()).unwrap_or(u32::MAX);
+        if iter_left == 0 {
+            return Ok(self.out_of_budget(t, x, start, Exhausted::Work));
+        }
+        let (status, hit) = self.qp.solve_within(time_left, iter_left);
         self.last_solver_status = status;
         self.paths.clarabel += 1;
         self.last_path = SolvePath::Clarabel;
@@ -431,21 +473,49 @@ impl Mpc {
             }
             self.accept_plan(frame)
         } else {
-            match status {
-                SolverStatus::MaxIterations => self.counts.max_iterations += 1,
-                SolverStatus::MaxTime => self.counts.time_limit += 1,
-                SolverStatus::PrimalInfeasible
-                | SolverStatus::DualInfeasible
-                | SolverStatus::AlmostPrimalInfeasible
-                | SolverStatus::AlmostDualInfeasible => self.counts.infeasible += 1,
-                SolverStatus::AlmostSolved => self.counts.almost_solved += 1,
+            match (status, hit) {
+                (_, LimitHit::Time) | (SolverStatus::MaxTime, _) => {
+                    self.counts.time_limit += 1;
+                    return Ok(self.out_of_budget(t, x, start, Exhausted::Deadline));
+                }
+                (_, LimitHit::Iterations) => {
+                    return Ok(self.out_of_budget(t, x, start, Exhausted::Work));
+                }
+                (SolverStatus::MaxIterations, _) => self.counts.max_iterations += 1,
+                (
+                    SolverStatus::PrimalInfeasible
+                    | SolverStatus::DualInfeasible
+                    | SolverStatus::AlmostPrimalInfeasible
+                    | SolverStatus::AlmostDualInfeasible,
+                    _,
+                ) => self.counts.infeasible += 1,
+                (SolverStatus::AlmostSolved, _) => self.counts.almost_solved += 1,
                 _ => self.counts.numerical += 1,
             }
-            // 3. Fallback: shifted previous plan, else saturated LQR.
+            // 4. Fallback: shifted previous plan, else saturated LQR.
             self.fallback(t, x)
         };
         self.last_solve_time = start.elapsed().as_secs_f64();
         Ok(u)
+    }
+
+    /// The deadline passed or the work budget ran out before a plan was certified: the
+    /// shifted previous plan, else the saturated LQR move, with status
+    /// [`MpcStatus::Deadline`] or [`MpcStatus::WorkBudget`].
+    fn out_of_budget(&mut self, t: f64, x: &State, start: Instant, why: Exhausted) -> Input {
+        let (u, _) = self.fallback_move(t, x);
+        match why {
+            Exhausted::Deadline => {
+                self.counts.deadline += 1;
+                self.last_status = MpcStatus::Deadline;
+            }
+            Exhausted::Work => {
+                self.counts.work_budget += 1;
+                self.last_status = MpcStatus::WorkBudget;
+            }
+        }
+        self.last_solve_time = start.elapsed().as_secs_f64();
+        u
     }
 
     /// Copy the fast path's plan into `self.plan` in the QP's variable layout
@@ -631,16 +701,27 @@ impl Mpc {
     }
 
     fn fallback(&mut self, t: f64, x: &State) -> Input {
-        if self.plan_valid && self.plan_age + 1 < self.qp.layout.horizon {
-            self.plan_age += 1;
+        let (u, shifted) = self.fallback_move(t, x);
+        if shifted {
             self.counts.fallback_shifted += 1;
             self.last_status = MpcStatus::FallbackShifted;
-            self.planned_move(self.plan_age)
         } else {
-            self.plan_valid = false;
             self.counts.fallback_lqr += 1;
             self.last_status = MpcStatus::FallbackLqr;
-            self.lqr_move(t, x)
+        }
+        u
+    }
+
+    /// The move when no plan was solved at this step: the previous plan shifted by one
+    /// more step (`true`) while one is left, else the saturated LQR move (`false`). Both
+    /// are finite and within the rotor box.
+    fn fallback_move(&mut self, t: f64, x: &State) -> (Input, bool) {
+        if self.plan_valid && self.plan_age + 1 < self.qp.layout.horizon {
+            self.plan_age += 1;
+            (self.planned_move(self.plan_age), true)
+        } else {
+            self.plan_valid = false;
+            (self.lqr_move(t, x), false)
         }
     }
 

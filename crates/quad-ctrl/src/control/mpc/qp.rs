@@ -23,8 +23,12 @@
 
 use crate::error::CtrlError;
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultInfo, DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 use quad_dyn::{MatA, MatB, NU, NX};
+use std::sync::atomic::{AtomicU32, AtomicU64, AtomicU8, Ordering};
+use std::sync::Arc;
 
 use super::settings::{MpcSettings, StateRows, VzBound};
 
@@ -154,6 +158,31 @@ pub(crate) struct ClarabelQp {
     pub q: Vec<f64>,
     pub b: Vec<f64>,
     pub solver: DefaultSolver<f64>,
+    /// The per-solve time and iteration limit, read by Clarabel's termination callback
+    /// (changing Clarabel's settings per solve would clone them, which allocates).
+    limit: Arc<SolveLimit>,
+}
+
+/// The limit of one Clarabel solve, shared with its termination callback.
+#[derive(Debug, Default)]
+struct SolveLimit {
+    /// Time allowed (s, `f64` bits; since the start of `solve`).
+    time_bits: AtomicU64,
+    /// Iterations allowed.
+    max_iter: AtomicU32,
+    /// Which limit stopped the solve: 0 none, 1 time, 2 iterations.
+    hit: AtomicU8,
+}
+
+/// Which limit of [`ClarabelQp::solve_within`] stopped Clarabel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum LimitHit {
+    /// Neither (Clarabel's own status stands).
+    None,
+    /// The time allowed.
+    Time,
+    /// The iterations allowed.
+    Iterations,
 }
 
 /// Map a matrix entry into triplets, skipping exact zeros (P stays truly sparse).
@@ -173,7 +202,6 @@ pub(crate) fn clarabel_settings(s: &MpcSettings) -> DefaultSettings<f64> {
         presolve_enable: false,
         input_sparse_dropzeros: false,
         max_iter: s.max_iter,
-        time_limit: s.time_limit,
         tol_gap_abs: s.tol,
         tol_gap_rel: s.tol,
         tol_feas: s.tol,
@@ -278,8 +306,25 @@ impl ClarabelQp {
             SupportedConeT::ZeroConeT(l.n_eq),
             SupportedConeT::NonnegativeConeT(l.m - l.n_eq),
         ];
-        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, clarabel_settings(s))
+        let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, clarabel_settings(s))
             .map_err(|e| CtrlError::SolverSetup(e.to_string()))?;
+        let limit = Arc::new(SolveLimit {
+            time_bits: AtomicU64::new(f64::INFINITY.to_bits()),
+            max_iter: AtomicU32::new(u32::MAX),
+            hit: AtomicU8::new(0),
+        });
+        let shared = Arc::clone(&limit);
+        solver.set_termination_callback(move |info: &DefaultInfo<f64>| {
+            if info.solve_time > f64::from_bits(shared.time_bits.load(Ordering::Relaxed)) {
+                shared.hit.store(1, Ordering::Relaxed);
+                true
+            } else if info.iterations >= shared.max_iter.load(Ordering::Relaxed) {
+                shared.hit.store(2, Ordering::Relaxed);
+                true
+            } else {
+                false
+            }
+        });
         if !solver.is_data_update_allowed() {
             return Err(CtrlError::SolverSetup(
                 "Clarabel refuses data updates for this problem".into(),
@@ -292,7 +337,25 @@ impl ClarabelQp {
             q,
             b,
             solver,
+            limit,
         })
+    }
+
+    /// [`ClarabelQp::solve`] within `time` seconds and `max_iter` iterations (beyond
+    /// Clarabel's own settings), and which of them stopped it.
+    pub fn solve_within(&mut self, time: f64, max_iter: u32) -> (SolverStatus, LimitHit) {
+        self.limit
+            .time_bits
+            .store(time.to_bits(), Ordering::Relaxed);
+        self.limit.max_iter.store(max_iter, Ordering::Relaxed);
+        self.limit.hit.store(0, Ordering::Relaxed);
+        let status = self.solve();
+        let hit = match (status, self.limit.hit.load(Ordering::Relaxed)) {
+            (SolverStatus::CallbackTerminated, 1) => LimitHit::Time,
+            (SolverStatus::CallbackTerminated, 2) => LimitHit::Iterations,
+            _ => LimitHit::None,
+        };
+        (status, hit)
     }
 
     /// Push the current `q` and `b` into the solver and solve. Allocation-free on our side.

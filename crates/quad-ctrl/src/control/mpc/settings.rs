@@ -248,9 +248,21 @@ pub struct MpcSettings {
     pub iterative_refinement: bool,
     /// Clarabel's maximum number of interior-point iterations. Default 100.
     pub max_iter: u32,
-    /// Clarabel's time limit per solve (s); on expiry the fallback applies. Default infinity
-    /// (deterministic runs); a deployment sets it below the control period.
-    pub time_limit: f64,
+    /// Wall-clock deadline of one step (s), from the start of [`super::Mpc::control`]:
+    /// infinity (default, deterministic runs) for none, otherwise finite and > 0. When
+    /// set, every step returns within the deadline plus a small overhead (at most one
+    /// unit of work, see [`MpcSettings::max_work`], plus the final bookkeeping;
+    /// docs/fastpath.md "Deadline") with the best plan it has: the certified plan when it
+    /// finished, else the shifted previous plan or the saturated LQR move with status
+    /// [`super::MpcStatus::Deadline`]. Clarabel, when it is called, gets the time left as
+    /// its time limit. Replaces the option `time_limit` (an alias of `deadline` in the
+    /// string options and in Python; giving both is an error).
+    pub deadline: f64,
+    /// Deterministic work budget of one step, for tests and replay: at most this many
+    /// units, one unit being one factorization of the fast path's active-set solve, one
+    /// ADMM iteration or one Clarabel iteration. 0 (default) for none. When it runs out
+    /// the step answers as on a deadline, with status [`super::MpcStatus::WorkBudget`].
+    pub max_work: u64,
     /// Answer from the certified fast path ([`super::fast`]) when it can, with
     /// Clarabel behind it. Default true; false uses Clarabel on every step.
     pub fast_path: bool,
@@ -335,7 +347,8 @@ impl Default for MpcSettings {
             tol_ktratio: 1e-6,
             iterative_refinement: false,
             max_iter: 100,
-            time_limit: f64::INFINITY,
+            deadline: f64::INFINITY,
+            max_work: 0,
             fast_path: true,
             fast: FastSettings::default(),
             offset_free: false,
@@ -357,6 +370,9 @@ impl Default for MpcSettings {
 fn bad(name: &'static str, reason: &'static str) -> CtrlError {
     CtrlError::InvalidSetting { name, reason }
 }
+
+/// Largest [`MpcSettings::max_work`] accepted (units of work per step).
+pub const MAX_WORK: u64 = 1_000_000_000_000;
 
 /// Largest horizon accepted (steps); beyond it the setup cost is not reasonable.
 pub const MAX_HORIZON: usize = 10_000;
@@ -454,6 +470,9 @@ impl MpcSettings {
         if self.max_iter == 0 {
             return Err(bad("max_iter", "must be >= 1"));
         }
+        if self.max_work > MAX_WORK {
+            return Err(bad("max_work", "must be <= 1e12 (0 for none)"));
+        }
         validate_max_tilt(self.max_tilt)?;
         validate_max_rate(self.max_rate)?;
         if !(self.max_yaw_rate.is_finite() && self.max_yaw_rate > 0.0) {
@@ -471,8 +490,8 @@ impl MpcSettings {
                 "must be > 0 (m; infinity turns the governor off)",
             ));
         }
-        if self.time_limit.is_nan() || self.time_limit <= 0.0 {
-            return Err(bad("time_limit", "must be > 0 (infinity for none)"));
+        if self.deadline.is_nan() || self.deadline <= 0.0 {
+            return Err(bad("deadline", "must be > 0 s (infinity for none)"));
         }
         let f = &self.fast;
         if f.max_active == 0 || f.max_active > 4096 {

@@ -26,7 +26,7 @@
 //! once at setup, so each iteration is one affine backward pass and one rollout,
 //! `O(N nx (nx + nu))`, without allocation.
 
-use super::{Constraint, Side, VzBound, VZ};
+use super::{Constraint, Side, StepBudget, VzBound, VZ};
 use nalgebra::SMatrix;
 use quad_dyn::{Input, MatA, MatB, State, NU, NX};
 
@@ -182,7 +182,8 @@ impl Admm {
     /// and whose prediction has the constant drift `drift`,
     /// from zero duals (`resume == false`) or from where the last call stopped. Stops when
     /// the row classification has not changed over three checks (one every ten
-    /// iterations), or after `budget` iterations. Returns the iterations made.
+    /// iterations), or after `budget` iterations, or when `limit`'s deadline has passed
+    /// (read at every check). Returns the iterations made and whether the deadline passed.
     pub(crate) fn run(
         &mut self,
         x0: &State,
@@ -190,7 +191,8 @@ impl Admm {
         drift: &State,
         resume: bool,
         budget: usize,
-    ) -> usize {
+        limit: &StepBudget,
+    ) -> (usize, bool) {
         let n = self.n;
         let (du_lo, du_hi) = (self.du_lo, self.du_hi);
         let (vz_rows, vz_max, rho) = match self.vz {
@@ -262,11 +264,14 @@ impl Admm {
                 self.moved |= changed;
                 stable = if changed { 0 } else { stable + 1 };
                 if stable >= 3 {
-                    return it;
+                    return (it, false);
+                }
+                if limit.expired() {
+                    return (it, true);
                 }
             }
         }
-        budget
+        (budget, false)
     }
 
     /// Whether the prediction changed since the last [`Admm::guess`] (a new guess is

@@ -38,6 +38,9 @@
 //! Everything is preallocated in [`FastMpc::new`]; [`FastMpc::solve`] does not allocate.
 
 mod admm;
+mod budget;
+
+pub use budget::{Exhausted, StepBudget};
 
 pub use super::settings::VzBound;
 use super::settings::{RowKind, StateRow, StateRows};
@@ -197,6 +200,19 @@ pub enum DeclineReason {
     /// A state bound this path does not hold as an active constraint (a tilt row) is
     /// violated by its plan.
     UnsupportedRow,
+    /// The step's deadline passed ([`StepBudget`]).
+    Deadline,
+    /// The step's work budget ran out ([`StepBudget`]).
+    WorkBudget,
+}
+
+impl From<Exhausted> for DeclineReason {
+    fn from(e: Exhausted) -> Self {
+        match e {
+            Exhausted::Deadline => Self::Deadline,
+            Exhausted::Work => Self::WorkBudget,
+        }
+    }
 }
 
 /// Cached Riccati factorization and workspaces for the MPC fast path.
@@ -678,7 +694,7 @@ impl FastMpc {
 
     /// Solve the equality-constrained QP on the current active set. On success `xs`, `us`
     /// hold the solution and `lambda` the multipliers.
-    fn solve_eqp(&mut self, x0: &State) -> Result<(), DeclineReason> {
+    fn solve_eqp(&mut self, x0: &State, budget: &StepBudget) -> Result<(), DeclineReason> {
         // rotor rows first: they are mutually independent, so a dependent row found by the
         // factorization below is always a vz row
         let mut w = 0;
@@ -702,6 +718,9 @@ impl FastMpc {
         }
         if self.schur_table.is_empty() {
             for j in 0..m {
+                if budget.expired() {
+                    return Err(DeclineReason::Deadline);
+                }
                 // sensitivity of a unit linear term on row j, from x0 = 0, no references
                 let cj = self.active[j];
                 self.sensitivity(&cj);
@@ -743,7 +762,9 @@ impl FastMpc {
             &mut self.lambda[..m],
             &mut self.keep[..m],
             m,
-        );
+            budget,
+        )
+        .ok_or(DeclineReason::Deadline)?;
         if kept == 0 {
             return Err(DeclineReason::Degenerate);
         }
@@ -855,6 +876,14 @@ impl FastMpc {
 
     /// Solve the QP for the current state `x0` and the references in [`FastMpc::refs_mut`].
     pub fn solve(&mut self, x0: &State) -> FastOutcome {
+        self.solve_within(x0, &mut StepBudget::unlimited())
+    }
+
+    /// [`FastMpc::solve`] within a deadline and a work budget: declines with
+    /// [`DeclineReason::Deadline`] or [`DeclineReason::WorkBudget`] when either runs out
+    /// before a plan is certified (one unit: one factorization of the active-set solve or
+    /// one ADMM iteration; the unconstrained pass is not counted).
+    pub fn solve_within(&mut self, x0: &State, budget: &mut StepBudget) -> FastOutcome {
         if !x0.iter().all(|v| v.is_finite())
             || !self.drift.iter().all(|v| v.is_finite())
             || !self.refs.iter().all(|r| r.iter().all(|v| v.is_finite()))
@@ -889,14 +918,14 @@ impl FastMpc {
                 || self.next_active.len() > self.settings.max_cold_active)
             {
                 core::mem::swap(&mut self.active, &mut self.next_active);
-                let out = self.pdas(x0, 0, self.settings.max_corrections);
-                if !matches!(out, FastOutcome::Declined(_)) {
+                let out = self.pdas(x0, 0, self.settings.max_corrections, budget);
+                if !matches!(out, FastOutcome::Declined(_)) || out_of_budget(&out) {
                     return out;
                 }
             }
         } else {
-            let out = self.pdas(x0, 0, self.settings.max_corrections);
-            if !matches!(out, FastOutcome::Declined(_)) {
+            let out = self.pdas(x0, 0, self.settings.max_corrections, budget);
+            if !matches!(out, FastOutcome::Declined(_)) || out_of_budget(&out) {
                 return out;
             }
         }
@@ -913,8 +942,17 @@ impl FastMpc {
         let mut its = 0;
         let mut out = FastOutcome::Declined(DeclineReason::NoCertificate);
         while its < max_iter {
+            let grant = match budget.grant(max_iter - its) {
+                Ok(g) => g,
+                Err(e) => return FastOutcome::Declined(e.into()),
+            };
             let admm = self.admm.as_mut().expect("checked above");
-            its += admm.run(x0, &self.q_base, &self.drift, its > 0, max_iter - its);
+            let (done, expired) = admm.run(x0, &self.q_base, &self.drift, its > 0, grant, budget);
+            its += done;
+            budget.spend(done);
+            if expired {
+                return FastOutcome::Declined(DeclineReason::Deadline);
+            }
             if !admm.moved() {
                 // the same guess as the last attempt: it would decline again
                 break;
@@ -929,8 +967,8 @@ impl FastMpc {
             } else {
                 self.settings.max_corrections
             };
-            out = self.pdas(x0, its, corrections);
-            if !matches!(out, FastOutcome::Declined(_)) {
+            out = self.pdas(x0, its, corrections, budget);
+            if !matches!(out, FastOutcome::Declined(_)) || out_of_budget(&out) {
                 return out;
             }
         }
@@ -940,14 +978,23 @@ impl FastMpc {
     /// Primal-dual active-set iterations (Hintermueller, Ito & Kunisch 2002) from the
     /// guess in `active` / `relaxed`: every correction updates the whole set at once, then
     /// the KKT check is repeated.
-    fn pdas(&mut self, x0: &State, admm_iterations: usize, max_corrections: usize) -> FastOutcome {
+    fn pdas(
+        &mut self,
+        x0: &State,
+        admm_iterations: usize,
+        max_corrections: usize,
+        budget: &mut StepBudget,
+    ) -> FastOutcome {
         self.dependent.iter_mut().for_each(|d| *d = Side::None);
         let rho = match self.vz {
             VzBound::Soft { rho, .. } => Some(rho),
             _ => None,
         };
         for corr in 0..=max_corrections {
-            if let Err(reason) = self.solve_eqp(x0) {
+            if let Err(e) = budget.charge(1) {
+                return FastOutcome::Declined(e.into());
+            }
+            if let Err(reason) = self.solve_eqp(x0, budget) {
                 return FastOutcome::Declined(reason);
             }
             let m = self.active.len();
@@ -1082,9 +1129,19 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 ///
 /// The factor `L` overwrites the lower triangle row by row; a skipped row and its column
 /// are zeroed, so every inner product runs over contiguous rows without a branch.
-fn cholesky_skip_solve(s: &mut [f64], b: &mut [f64], keep: &mut [bool], m: usize) -> usize {
+/// `None` when `budget`'s deadline passes (read every 16 rows).
+fn cholesky_skip_solve(
+    s: &mut [f64],
+    b: &mut [f64],
+    keep: &mut [bool],
+    m: usize,
+    budget: &StepBudget,
+) -> Option<usize> {
     let mut kept = 0;
     for j in 0..m {
+        if j % 16 == 15 && budget.expired() {
+            return None;
+        }
         let orig = s[j * m + j];
         let d = {
             let row_j = &s[j * m..j * m + j];
@@ -1130,5 +1187,13 @@ fn cholesky_skip_solve(s: &mut [f64], b: &mut [f64], keep: &mut [bool], m: usize
         }
         b[i] = v / s[i * m + i];
     }
-    kept
+    Some(kept)
+}
+
+/// Whether a declined outcome ran out of time or work (no further tier may run).
+fn out_of_budget(out: &FastOutcome) -> bool {
+    matches!(
+        out,
+        FastOutcome::Declined(DeclineReason::Deadline | DeclineReason::WorkBudget)
+    )
 }

@@ -1,0 +1,236 @@
+//! The MPC's `deadline` and `max_work` (issue 12): a step stopped by either answers with
+//! a finite command inside the rotor box and the status that says why, promptly; the
+//! work budget is deterministic; options and validation name the setting.
+
+use quad_ctrl::control::mpc::{Mpc, MpcSettings, MpcStatus};
+use quad_ctrl::factory::{build, ControllerKind, ControllerSpec, OptValue, Options, Setup};
+use quad_dyn::{AnyReference, Hover, Input, Params, Quadrotor, Reference, State};
+use std::time::Instant;
+
+/// Hover at (0, 0, 10) m, the envelope study's reference.
+fn reference() -> AnyReference {
+    AnyReference::Hover(Hover {
+        pos: quad_dyn::prelude::Vector3::new(0.0, 0.0, 10.0),
+        yaw: 0.0,
+    })
+}
+
+/// A hard start: 10 m below and 6 m aside, climbing, tilted and tumbling (rotor, vz,
+/// tilt and rate bounds all active in the plan).
+fn hard_state() -> State {
+    let mut x = State::zeros();
+    x[0] = 6.0;
+    x[2] = 0.0;
+    x[3] = -4.0;
+    x[5] = 3.0;
+    x[6] = 0.6;
+    x[7] = -0.6;
+    x[9] = 3.0;
+    x[10] = -3.0;
+    x[11] = 3.0;
+    x
+}
+
+fn mpc(settings: MpcSettings) -> Mpc {
+    Mpc::new(
+        Quadrotor::new(Params::default()).unwrap(),
+        reference(),
+        settings,
+    )
+    .unwrap()
+}
+
+fn in_box(m: &Mpc, u: &Input) -> bool {
+    let (lo, hi) = m.thrust_bounds();
+    u.iter().all(|v| v.is_finite() && *v >= lo && *v <= hi)
+}
+
+/// The allowance for a step over a tiny deadline in these tests: the stated overhead is
+/// one unit of work (docs/fastpath.md), tens of microseconds here; a loaded 2-core
+/// machine (load average 11 measured while this was written) can deschedule a thread
+/// for much longer, so the bound only catches a step that did the work anyway (an
+/// unlimited Clarabel solve of this state took 1.5 s under that load).
+const PROMPT: f64 = 0.25;
+
+#[test]
+fn a_tiny_deadline_answers_promptly_inside_the_rotor_box() {
+    for fast_path in [true, false] {
+        for horizon in [50, 200] {
+            let mut m = mpc(MpcSettings {
+                horizon,
+                fast_path,
+                deadline: 1e-9,
+                ..MpcSettings::default()
+            });
+            let x = hard_state();
+            for k in 0..3 {
+                let t = 0.02 * k as f64;
+                let start = Instant::now();
+                let u = m.control(t, &x).unwrap();
+                let wall = start.elapsed().as_secs_f64();
+                assert_eq!(m.last_status(), MpcStatus::Deadline, "N = {horizon}");
+                assert!(in_box(&m, &u), "{u}");
+                assert!(wall < PROMPT, "N = {horizon}: {wall} s");
+                assert_eq!(
+                    m.path_counts().clarabel,
+                    0,
+                    "no Clarabel call past the deadline"
+                );
+                // no plan was ever solved: the saturated LQR move, realized as applied
+                assert!(m.qp_move().is_none());
+            }
+            let c = m.status_counts();
+            assert_eq!((c.deadline, c.steps(), c.solved), (3, 3, 0));
+            assert_eq!(c.fallbacks(), 3);
+        }
+    }
+}
+
+#[test]
+fn clarabel_gets_the_time_left() {
+    // Clarabel only, N = 200: this state takes it about 50 iterations; with 2 ms left it
+    // stops at its first iteration check past the time left and the step says
+    // `deadline`. Wall-clock bounds are relative to the unlimited solve in the same
+    // test (the shared machine's load moves both alike).
+    let x = hard_state();
+    let mut free = mpc(MpcSettings {
+        horizon: 200,
+        fast_path: false,
+        ..MpcSettings::default()
+    });
+    free.control(0.0, &x).unwrap();
+    let start = Instant::now();
+    free.control(0.0, &x).unwrap();
+    let wall_free = start.elapsed().as_secs_f64();
+    let full_iterations = free.qp_solution().iterations;
+    assert_eq!(free.last_status(), MpcStatus::Solved);
+    let mut m = mpc(MpcSettings {
+        horizon: 200,
+        fast_path: false,
+        deadline: 2e-3,
+        ..MpcSettings::default()
+    });
+    m.control(0.0, &x).unwrap();
+    let start = Instant::now();
+    let u = m.control(0.0, &x).unwrap();
+    let wall = start.elapsed().as_secs_f64();
+    assert_eq!(m.last_status(), MpcStatus::Deadline);
+    assert!(in_box(&m, &u));
+    assert_eq!(m.status_counts().time_limit, 2);
+    assert_eq!(m.path_counts().clarabel, 2);
+    let its = m.qp_solution().iterations;
+    assert!(
+        full_iterations >= 20 && its * 10 <= full_iterations,
+        "stopped after {its} of {full_iterations} iterations"
+    );
+    assert!(
+        wall < 0.5 * wall_free,
+        "{wall} s vs {wall_free} s unlimited"
+    );
+}
+
+#[test]
+fn out_of_budget_after_a_solved_step_applies_the_shifted_plan() {
+    // A hover step is certified by the unconstrained plan (no work counted); the hard
+    // step after it needs Clarabel, which a budget of 1 unit cannot pay for: the plan of
+    // the hover step, shifted by one step, is applied.
+    let hover = reference().sample(0.0).state();
+    let mut m = mpc(MpcSettings {
+        horizon: 50,
+        max_work: 1,
+        ..MpcSettings::default()
+    });
+    m.control(0.0, &hover).unwrap();
+    assert_eq!(m.last_status(), MpcStatus::Solved);
+    let (lo, hi) = m.thrust_bounds();
+    let next = m.planned_input(1).unwrap().map(|v| v.clamp(lo, hi));
+    m.control(0.02, &hard_state()).unwrap();
+    assert_eq!(m.last_status(), MpcStatus::WorkBudget);
+    assert_eq!(m.qp_move(), Some(next));
+    // and a budget that is not exhausted changes nothing
+    let x = hard_state();
+    let mut free = mpc(MpcSettings::default());
+    let mut big = mpc(MpcSettings {
+        max_work: 1_000_000,
+        deadline: 1e3,
+        ..MpcSettings::default()
+    });
+    assert_eq!(
+        free.control(0.0, &x).unwrap(),
+        big.control(0.0, &x).unwrap()
+    );
+    assert_eq!(big.last_status(), MpcStatus::Solved);
+}
+
+#[test]
+fn an_exhausted_work_budget_is_deterministic() {
+    let x = hard_state();
+    for (fast_path, max_work) in [(true, 1), (true, 3), (false, 2)] {
+        let run = || {
+            let mut m = mpc(MpcSettings {
+                horizon: 100,
+                fast_path,
+                max_work,
+                ..MpcSettings::default()
+            });
+            let mut out = Vec::new();
+            for k in 0..4 {
+                let mut xk = x;
+                xk[2] += 0.1 * k as f64;
+                let u = m.control(0.02 * k as f64, &xk).unwrap();
+                assert!(in_box(&m, &u));
+                out.push((u, m.last_status()));
+            }
+            (out, m.status_counts())
+        };
+        let (a, ca) = run();
+        let (b, cb) = run();
+        assert_eq!(a, b, "fast path {fast_path}, max_work {max_work}");
+        assert_eq!(ca, cb);
+        assert!(
+            ca.work_budget >= 1,
+            "fast path {fast_path}, max_work {max_work}: {ca:?}"
+        );
+        assert_eq!(a[0].1, MpcStatus::WorkBudget);
+    }
+}
+
+#[test]
+fn deadline_options_alias_and_validation_name_the_setting() {
+    let setup = Setup::default();
+    let parse = |pairs: &[(&'static str, OptValue)]| {
+        let mut o = Options::new();
+        for (k, v) in pairs {
+            o.insert(*k, v.clone());
+        }
+        ControllerSpec::parse(ControllerKind::Mpc, &setup, o)
+    };
+    let Ok(ControllerSpec::Mpc(s)) = parse(&[("time_limit", OptValue::Float(0.01))]) else {
+        panic!("time_limit is an alias of deadline")
+    };
+    assert_eq!(s.deadline, 0.01);
+    let Ok(ControllerSpec::Mpc(s)) = parse(&[
+        ("deadline", OptValue::Float(0.005)),
+        ("max_work", OptValue::Int(40)),
+    ]) else {
+        panic!("deadline and max_work are options")
+    };
+    assert_eq!((s.deadline, s.max_work), (0.005, 40));
+    let e = parse(&[
+        ("deadline", OptValue::Float(0.01)),
+        ("time_limit", OptValue::Float(0.01)),
+    ])
+    .err()
+    .unwrap();
+    assert!(e.to_string().contains("deadline"), "{e}");
+    for bad in [f64::NAN, -1.0, 0.0] {
+        let mut o = Options::new();
+        o.insert("deadline", OptValue::Float(bad));
+        let e = build("mpc", &setup, o).err().unwrap();
+        assert!(e.to_string().contains("deadline"), "{bad}: {e}");
+    }
+    let mut o = Options::new();
+    o.insert("max_work", OptValue::Int(-1));
+    let e = build("mpc", &setup, o).err().unwrap();
+    assert!(e.to_string().contains("max_work"), "{e}");
+}
