@@ -17,8 +17,10 @@
 //! Clarabel behind it) and Clarabel only on the recording's configuration (control +
 //! state constraints), warm (a reset MPC at the start of each flight, then its states in
 //! order, as in flight); the fast path also cold (a reset before every state) and on
-//! control constraints only. It prints per-state median / p99 / worst wall-clock step
-//! time (`Mpc::control`, `Instant` around each call), path counts, Clarabel's iterations
+//! control constraints only. It prints per-state median / p99 / worst step time
+//! (`Mpc::control`; the thread's CPU time from `/proc/thread-self/schedstat`, which
+//! leaves out the time the thread waited for a core on a loaded machine; wall-clock
+//! `Instant` where that file is missing), path counts, Clarabel's iterations
 //! per call (deterministic: a machine-independent measure of the work) and fallbacks.
 
 #[path = "../benches/data/hard_states.rs"]
@@ -180,6 +182,7 @@ struct Replay {
 fn run_counts(data: &HardStates, settings: MpcSettings, cold: bool) -> Res<Replay> {
     let model = Quadrotor::new(quad_ctrl::sim::Scenario::s1().params)?;
     let mut mpc = Mpc::new(model, data.reference, settings)?;
+    let mut clock = hard_states::ThreadClock::new();
     let mut r = Replay {
         declined: Default::default(),
         times: Vec::with_capacity(data.len()),
@@ -195,9 +198,16 @@ fn run_counts(data: &HardStates, settings: MpcSettings, cold: bool) -> Res<Repla
                 mpc.reset();
             }
             let before = (mpc.path_counts(), mpc.status_counts());
-            let start = Instant::now();
-            let u = mpc.control(*t, x)?;
-            r.times.push(start.elapsed().as_secs_f64());
+            let (dt, u) = match clock.as_mut() {
+                Some(c) => c.time(|| mpc.control(*t, x)),
+                None => {
+                    let start = Instant::now();
+                    let u = mpc.control(*t, x);
+                    (start.elapsed().as_secs_f64(), u)
+                }
+            };
+            let u = u?;
+            r.times.push(dt);
             if !u.iter().all(|v| v.is_finite()) {
                 return Err("non-finite command".into());
             }

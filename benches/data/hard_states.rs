@@ -100,3 +100,57 @@ pub fn parse(text: &str) -> HardStates {
 pub fn load(n: usize) -> std::io::Result<HardStates> {
     Ok(parse(&std::fs::read_to_string(path(n))?))
 }
+
+/// CPU time of the calling thread (ns), from `/proc/thread-self/schedstat` (Linux): on a
+/// shared machine, the time the thread ran, without the time it waited for a core
+/// (wall-clock `Instant` includes that, and at load averages of 10+ on 2 cores it
+/// dominates). Read with one `pread` into a fixed buffer (no allocation).
+pub struct ThreadClock {
+    file: std::fs::File,
+    buf: [u8; 128],
+    /// The clock's own cost per reading pair (ns), subtracted by [`ThreadClock::time`].
+    overhead: u64,
+}
+
+impl ThreadClock {
+    /// Open the clock (`None` when `/proc/thread-self/schedstat` cannot be read); it
+    /// belongs to the thread that opens it.
+    pub fn new() -> Option<Self> {
+        let file = std::fs::File::open("/proc/thread-self/schedstat").ok()?;
+        let mut c = Self {
+            file,
+            buf: [0; 128],
+            overhead: 0,
+        };
+        c.now()?;
+        let mut pairs: Vec<u64> = (0..200)
+            .filter_map(|_| {
+                let a = c.now()?;
+                let b = c.now()?;
+                Some(b.saturating_sub(a))
+            })
+            .collect();
+        pairs.sort_unstable();
+        c.overhead = pairs.get(pairs.len() / 2).copied().unwrap_or(0);
+        Some(c)
+    }
+
+    /// CPU time of this thread so far (ns).
+    pub fn now(&mut self) -> Option<u64> {
+        use std::os::unix::fs::FileExt;
+        let n = self.file.read_at(&mut self.buf, 0).ok()?;
+        let text = std::str::from_utf8(&self.buf[..n]).ok()?;
+        text.split_whitespace().next()?.parse().ok()
+    }
+
+    /// CPU time of `f` (s), the clock's own cost subtracted, and its result.
+    pub fn time<R>(&mut self, f: impl FnOnce() -> R) -> (f64, R) {
+        let a = self.now().unwrap_or(0);
+        let r = f();
+        let b = self.now().unwrap_or(0);
+        (
+            b.saturating_sub(a).saturating_sub(self.overhead) as f64 * 1e-9,
+            r,
+        )
+    }
+}
