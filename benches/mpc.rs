@@ -8,14 +8,26 @@
 //! `cargo bench --bench mpc -- --warm-up-time 1 --measurement-time 3`
 //! then `python3 scripts/check_budgets.py` (budgets in `benches/budgets.toml`).
 //!
+//! * `ctrl/mpc_hard`: the default MPC on the recorded hard states of issue 12
+//!   (`benches/data/hard_states_N*.txt`, written by `examples/record_hard_states.rs`:
+//!   the transients of the envelope study's named corner starts and seeded random
+//!   starts, N = 50, 100, 200), replayed warm (a reset MPC at the start of each flight,
+//!   then its states in order). Clarabel only on these states takes tens of ms per state
+//!   at N = 200; its figures come from `record_hard_states -- measure`, or from this
+//!   bench with `MPC_BENCH_HARD_CLARABEL=1` (group `ctrl/mpc_hard_clarabel`).
+//!
 //! Besides criterion's estimates (the mean time per step over the state cycle, per
 //! sample), setup prints each horizon's per-state distribution (median, p99, worst)
 //! from one timed pass over the recorded states (wall-clock).
+
+#[path = "data/hard_states.rs"]
+mod hard_states;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use quad_ctrl::control::mpc::{Mpc, MpcSettings};
 use quad_ctrl::sim::scenario::Scenario;
 use quad_ctrl::sim::simulate;
+use quad_ctrl::Controller;
 use quad_dyn::{Quadrotor, State};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -122,10 +134,93 @@ fn bench_group(c: &mut Criterion, states: &[(f64, State)], group_name: &str, fas
     group.finish();
 }
 
+/// Horizons of the recorded hard states.
+const HARD_HORIZONS: [usize; 3] = [50, 100, 200];
+
+/// The hard-state group: per horizon, one timed warm pass over the recorded flights
+/// (per-state distribution, written for `scripts/check_budgets.py`), then criterion over
+/// the same states in the same order (reset at each flight's first state).
+fn bench_hard(c: &mut Criterion, group_name: &str, fast_path: bool) {
+    let model = Quadrotor::new(Scenario::s1().params).expect("S1 parameters are valid");
+    let mut group = c.benchmark_group(group_name);
+    group.sample_size(10);
+    group.warm_up_time(Duration::from_secs(1));
+    group.measurement_time(Duration::from_secs(3));
+    for n in HARD_HORIZONS {
+        let data = hard_states::load(n)
+            .expect("benches/data/hard_states_N<N>.txt (record_hard_states -- record)");
+        // (flight start?, t, x) in replay order
+        let seq: Vec<(bool, f64, State)> = data
+            .flights
+            .iter()
+            .flat_map(|f| {
+                f.states
+                    .iter()
+                    .enumerate()
+                    .map(|(i, (t, x))| (i == 0, *t, *x))
+            })
+            .collect();
+        let settings = MpcSettings {
+            horizon: n,
+            fast_path,
+            ..MpcSettings::default()
+        };
+        let mut mpc = Mpc::new(model, data.reference, settings).expect("valid MPC settings");
+        let (mut fast, mut clarabel) = (0u64, 0u64);
+        let mut wall: Vec<f64> = seq
+            .iter()
+            .map(|(first, t, x)| {
+                if *first {
+                    mpc.reset();
+                }
+                let before = mpc.path_counts().clarabel;
+                let start = Instant::now();
+                black_box(mpc.control(*t, x).expect("finite state"));
+                let dt = start.elapsed().as_secs_f64();
+                if mpc.path_counts().clarabel > before {
+                    clarabel += 1;
+                } else {
+                    fast += 1;
+                }
+                dt
+            })
+            .collect();
+        wall.sort_by(|a, b| a.total_cmp(b));
+        let pct = |p: f64| wall[((wall.len() - 1) as f64 * p).round() as usize] * 1e3;
+        let share = fast as f64 / (fast + clarabel).max(1) as f64;
+        println!(
+            "{group_name} N={n}: {} states in {} flights, fast path {fast} / Clarabel {clarabel} (share {:.1} %), per-state median {:.4} ms, p99 {:.3} ms, worst {:.3} ms",
+            seq.len(),
+            data.flights.len(),
+            100.0 * share,
+            pct(0.5),
+            pct(0.99),
+            pct(1.0)
+        );
+        write_per_state(group_name, n, pct(0.5), pct(0.99), pct(1.0), share);
+        let mut i = 0usize;
+        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter(|| {
+                let (first, t, x) = &seq[i % seq.len()];
+                i += 1;
+                if *first {
+                    mpc.reset();
+                }
+                black_box(mpc.control(*t, x).expect("finite state"))
+            })
+        });
+    }
+    group.finish();
+}
+
 fn bench_mpc(c: &mut Criterion) {
     let states = recorded_states();
     bench_group(c, &states, "ctrl/mpc_fast", true);
     bench_group(c, &states, "ctrl/mpc", false);
+    bench_hard(c, "ctrl/mpc_hard", true);
+    if std::env::var_os("MPC_BENCH_HARD_CLARABEL").is_some() {
+        bench_hard(c, "ctrl/mpc_hard_clarabel", false);
+    }
 }
 
 criterion_group!(benches, bench_mpc);
