@@ -130,9 +130,16 @@ fn measure(horizons: &[usize]) -> Res<()> {
         ("control+state", true, true, true),
         ("control only", false, false, true),
     ];
+    // MEASURE_RUNS=0,1 (indices into `runs`) limits the replays
+    let only: Option<Vec<usize>> = std::env::var("MEASURE_RUNS")
+        .ok()
+        .map(|v| v.split(',').filter_map(|i| i.parse().ok()).collect());
     for &n in horizons {
         let data = hard_states::load(n)?;
-        for (config, state_constraints, cold, fast_path) in runs {
+        for (idx, (config, state_constraints, cold, fast_path)) in runs.into_iter().enumerate() {
+            if only.as_ref().is_some_and(|o| !o.contains(&idx)) {
+                continue;
+            }
             let settings = MpcSettings {
                 horizon: n,
                 state_constraints,

@@ -506,13 +506,13 @@ impl FastMpc {
             {
                 core::mem::swap(&mut self.active, &mut self.next_active);
                 let out = self.pdas(x0, 0, self.settings.max_corrections, budget);
-                if !matches!(out, FastOutcome::Declined(_)) || out_of_budget(&out) {
+                if is_final(&out) {
                     return out;
                 }
             }
         } else {
             let out = self.pdas(x0, 0, self.settings.max_corrections, budget);
-            if !matches!(out, FastOutcome::Declined(_)) || out_of_budget(&out) {
+            if is_final(&out) {
                 return out;
             }
         }
@@ -555,7 +555,7 @@ impl FastMpc {
                 self.settings.max_corrections
             };
             out = self.pdas(x0, its, corrections, budget);
-            if !matches!(out, FastOutcome::Declined(_)) || out_of_budget(&out) {
+            if is_final(&out) {
                 return out;
             }
         }
@@ -563,10 +563,18 @@ impl FastMpc {
     }
 }
 
-/// Whether a declined outcome ran out of time or work (no further tier may run).
-fn out_of_budget(out: &FastOutcome) -> bool {
+/// Whether an outcome ends the fast path's tiers: an answer; or out of time or work; or a
+/// certified plan for the rotor and vz rows that violates a tilt or rate row. That plan
+/// is the unique optimum of the QP without those rows (strictly convex in the inputs),
+/// so every further guess would certify the same plan: Clarabel is called at once
+/// instead of after the ADMM iterations and corrections.
+fn is_final(out: &FastOutcome) -> bool {
     matches!(
         out,
-        FastOutcome::Declined(DeclineReason::Deadline | DeclineReason::WorkBudget)
+        FastOutcome::Unconstrained
+            | FastOutcome::ActiveSet { .. }
+            | FastOutcome::Declined(
+                DeclineReason::Deadline | DeclineReason::WorkBudget | DeclineReason::UnsupportedRow
+            )
     )
 }
