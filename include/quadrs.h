@@ -40,8 +40,8 @@ typedef enum QuadrsCode {
   // shifted previous plan or the saturated LQR move was applied; NDI: the inversion
   // was singular and the hover fallback applied; ANDI: the filter skipped or restarted).
   QUADRS_CODE_WARN_FALLBACK = 1,
-  // Warning: the MPC's QP solver hit its deadline (`QuadrsMpcSettings.deadline`); the
-  // fallback command was applied.
+  // Warning: the MPC step's deadline (`QuadrsMpcSettings.deadline`) passed before a plan
+  // was certified; the fallback command was applied.
   QUADRS_CODE_WARN_DEADLINE = 2,
   // A required pointer argument is NULL.
   QUADRS_CODE_ERR_NULL = -1,
@@ -79,11 +79,16 @@ typedef enum QuadrsMpcStatus {
   QUADRS_MPC_STATUS_FALLBACK_SHIFTED = 2,
   // The QP failed and no plan was left; the saturated LQR move was applied.
   QUADRS_MPC_STATUS_FALLBACK_LQR = 3,
+  // The deadline passed before a plan was certified; the shifted previous plan (else
+  // the saturated LQR move) was applied.
+  QUADRS_MPC_STATUS_DEADLINE = 4,
+  // The work budget (`MpcSettings::max_work`) ran out; applied as on a deadline.
+  QUADRS_MPC_STATUS_WORK_BUDGET = 5,
 } QuadrsMpcStatus;
 
 // Which solver answered the last step (`QuadrsMpcInfo.path`).
 typedef enum QuadrsSolvePath {
-  // No step yet.
+  // No step yet, or no solver produced the applied plan (the deadline passed first).
   QUADRS_SOLVE_PATH_NONE = 0,
   // Fast path: the unconstrained plan, feasible (certified).
   QUADRS_SOLVE_PATH_UNCONSTRAINED = 1,
@@ -161,10 +166,11 @@ typedef struct QuadrsMpcSettings {
   // Diagonal of the input weight `R` on `u - u_hover` (1/N^2), finite and > 0.
   // Default `1e-3` each.
   double r[4];
-  // Wall-clock deadline of the QP solver per step (s): 0 = none (the default), else
-  // finite and > 0. On expiry the fallback command is applied and the step returns
-  // `QUADRS_CODE_WARN_DEADLINE`. Bounds the Clarabel solve (its time limit); the
-  // certified fast path ahead of it runs a bounded number of iterations.
+  // Wall-clock deadline of one step (s): 0 = none (the default), else finite and > 0
+  // (`MpcSettings::deadline`). When it passes before a plan is certified, the step
+  // applies the shifted previous plan (else the saturated LQR move), returns
+  // `QUADRS_CODE_WARN_DEADLINE` and `QuadrsMpcInfo.status` is
+  // `QUADRS_MPC_STATUS_DEADLINE`; Clarabel, when called, gets the time that is left.
   double deadline;
   // The vz bound is soft (exact penalty; the QP is always feasible): 1, or hard: 0
   // (the QP can be infeasible, then the fallback applies). Default 1.
@@ -211,7 +217,7 @@ typedef struct QuadrsMpcInfo {
   uint64_t steps;
   // Steps that applied a fallback.
   uint64_t fallbacks;
-  // Steps whose Clarabel solve hit the deadline.
+  // Steps whose deadline or work budget ran out before a plan was certified.
   uint64_t deadline_misses;
   // Steps answered by the fast path (unconstrained or active set).
   uint64_t fast_steps;
@@ -253,6 +259,9 @@ typedef struct QuadrsNdiSettings {
   double max_yaw_rate;
   // Low-pass cutoff on the outer loop's feedback acceleration (Hz), 0 = off. Default 0.
   double accel_filter_hz;
+  // Feed the reference's attitude rate and acceleration forward into the attitude
+  // loop (`NdiSettings::attitude_feedforward`): 1 on, 0 off. Default 1.
+  int attitude_feedforward;
   // Smallest vertical force as a fraction of `m g`, in (0, 1]. Default 0.1.
   double min_vertical_force;
   // Smallest rotor speed over hover speed (-), finite and >= 0. Default 0.25.
@@ -306,6 +315,15 @@ typedef struct QuadrsUkfSettings {
   struct QuadrsBlockSigmas initial_sigma;
   // Sensor noise; each measured block's sigma finite and > 0.
   struct QuadrsSensorNoise sensor_noise;
+  // A [`QuadrsWindModel`]. Default `QUADRS_WIND_MODEL_RANDOM_WALK` (ANDI's:
+  // `QUADRS_WIND_MODEL_INTEGRATED`, see `quadrs_andi_settings_default`).
+  int wind_model;
+  // With the integrated model: density of the wind rate's random walk (N/s per
+  // sqrt(s)), finite and > 0. Default 0.02.
+  double wind_rate_noise;
+  // With the integrated model: initial standard deviation of the wind rate (N/s),
+  // finite and > 0. Default 0.5.
+  double initial_wind_rate_sigma;
   // Initial state estimate `x0[12]` (the measured components are replaced by the
   // first measurement when ANDI primes the filter). Default zeros (at rest at the
   // origin); finite.
@@ -497,10 +515,19 @@ int quadrs_ndi_reset(struct QuadrsNdi *n);
 // `n` NULL or an object from [`quadrs_ndi_new`] not freed before and not in use.
 void quadrs_ndi_free(struct QuadrsNdi *n);
 
+// Write ANDI's defaults (Rust's `AndiSettings::default()`: NDI's law with the slower
+// horizontal outer loop, and the 18-state wind filter with the wind rate estimated) to
+// `*ndi` and `*ukf`; a NULL pointer is skipped.
+//
+// # Safety
+// `ndi` NULL or writable for one `QuadrsNdiSettings`, `ukf` NULL or writable for one
+// `QuadrsUkfSettings`.
+void quadrs_andi_settings_default(struct QuadrsNdiSettings *ndi, struct QuadrsUkfSettings *ukf);
+
 // Build ANDI for the model `p`: the NDI law with `ndi`, on the estimate of the wind UKF
 // with `ukf` (`ukf->dt` must equal `ndi->dt`; `ukf->x0` is the initial estimate of what
-// the measurement set does not measure). Both defaults give Rust's
-// `AndiSettings::default()`. Tracks the figure-8 until a setpoint is set. `*out` is
+// the measurement set does not measure). [`quadrs_andi_settings_default`] writes
+// Rust's `AndiSettings::default()` into both. Tracks the figure-8 until a setpoint is set. `*out` is
 // the object, or NULL on any error.
 //
 // # Safety
@@ -560,8 +587,8 @@ int quadrs_andi_reset(struct QuadrsAndi *a);
 // `a` NULL or an object from [`quadrs_andi_new`] not freed before and not in use.
 void quadrs_andi_free(struct QuadrsAndi *a);
 
-// Write the Rust defaults of the wind UKF (`WindUkfSettings::default()`, `x0` zeros;
-// also ANDI's) to `*out`; NULL is a no-op.
+// Write the Rust defaults of the wind UKF (`WindUkfSettings::default()`: the report's
+// 15-state model; `x0` zeros) to `*out`; NULL is a no-op.
 //
 // # Safety
 // `out` is NULL or valid for writing one `QuadrsUkfSettings`.

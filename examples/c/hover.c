@@ -117,11 +117,11 @@ int main(int argc, char **argv) {
 
     /* ANDI, and the wind UKF alone on the same flight */
     QuadrsUkfSettings us;
-    quadrs_ndi_settings_default(&ns);
-    quadrs_ukf_settings_default(&us);
+    quadrs_andi_settings_default(&ns, &us); /* ANDI's law and its 18-state wind filter */
     QuadrsAndi *andi = NULL;
     QuadrsUkf *ukf = NULL;
     if ((rc = quadrs_andi_new(&p, &ns, &us, &andi)) != QUADRS_CODE_OK) return fail("quadrs_andi_new", rc);
+    quadrs_ukf_settings_default(&us); /* the standalone filter: the report's 15 states */
     if ((rc = quadrs_andi_set_hover(andi, TARGET)) != QUADRS_CODE_OK) return fail("set_hover", rc);
     if ((rc = quadrs_ukf_new(&p, &us, &ukf)) != QUADRS_CODE_OK) return fail("quadrs_ukf_new", rc);
     memset(x, 0, sizeof x);

@@ -20,8 +20,8 @@ pub enum QuadrsCode {
     /// shifted previous plan or the saturated LQR move was applied; NDI: the inversion
     /// was singular and the hover fallback applied; ANDI: the filter skipped or restarted).
     WarnFallback = 1,
-    /// Warning: the MPC's QP solver hit its deadline (`QuadrsMpcSettings.deadline`); the
-    /// fallback command was applied.
+    /// Warning: the MPC step's deadline (`QuadrsMpcSettings.deadline`) passed before a plan
+    /// was certified; the fallback command was applied.
     WarnDeadline = 2,
     /// A required pointer argument is NULL.
     ErrNull = -1,
@@ -80,7 +80,7 @@ impl QuadrsCode {
             Self::Ok => c"ok",
             Self::WarnFallback => c"warning: a fallback produced the command (valid and finite)",
             Self::WarnDeadline => {
-                c"warning: the QP solver hit its deadline; the fallback command was applied"
+                c"warning: the step's deadline (or work budget) ran out before a plan was certified; the fallback command was applied"
             }
             Self::ErrNull => c"error: a required pointer argument is NULL",
             Self::ErrStructSize => {

@@ -49,14 +49,15 @@ pub use mpc::{
 };
 pub use ndi::{
     quadrs_andi_free, quadrs_andi_new, quadrs_andi_reset, quadrs_andi_set_hover,
-    quadrs_andi_set_reference, quadrs_andi_state, quadrs_andi_step, quadrs_ndi_free,
-    quadrs_ndi_new, quadrs_ndi_reset, quadrs_ndi_set_hover, quadrs_ndi_set_reference,
-    quadrs_ndi_settings_default, quadrs_ndi_step, QuadrsAndi, QuadrsNdi, QuadrsNdiSettings,
+    quadrs_andi_set_reference, quadrs_andi_settings_default, quadrs_andi_state, quadrs_andi_step,
+    quadrs_ndi_free, quadrs_ndi_new, quadrs_ndi_reset, quadrs_ndi_set_hover,
+    quadrs_ndi_set_reference, quadrs_ndi_settings_default, quadrs_ndi_step, QuadrsAndi, QuadrsNdi,
+    QuadrsNdiSettings,
 };
 pub use ukf::{
     quadrs_ukf_covariance, quadrs_ukf_free, quadrs_ukf_new, quadrs_ukf_predict, quadrs_ukf_reset,
     quadrs_ukf_settings_default, quadrs_ukf_state, quadrs_ukf_update, QuadrsBlockSigmas,
-    QuadrsMeasurement, QuadrsSensorNoise, QuadrsUkf, QuadrsUkfSettings,
+    QuadrsMeasurement, QuadrsSensorNoise, QuadrsUkf, QuadrsUkfSettings, QuadrsWindModel,
 };
 
 use core::ffi::c_uint;

@@ -36,10 +36,11 @@ pub struct QuadrsMpcSettings {
     /// Diagonal of the input weight `R` on `u - u_hover` (1/N^2), finite and > 0.
     /// Default `1e-3` each.
     pub r: [f64; 4],
-    /// Wall-clock deadline of the QP solver per step (s): 0 = none (the default), else
-    /// finite and > 0. On expiry the fallback command is applied and the step returns
-    /// `QUADRS_CODE_WARN_DEADLINE`. Bounds the Clarabel solve (its time limit); the
-    /// certified fast path ahead of it runs a bounded number of iterations.
+    /// Wall-clock deadline of one step (s): 0 = none (the default), else finite and > 0
+    /// (`MpcSettings::deadline`). When it passes before a plan is certified, the step
+    /// applies the shifted previous plan (else the saturated LQR move), returns
+    /// `QUADRS_CODE_WARN_DEADLINE` and `QuadrsMpcInfo.status` is
+    /// `QUADRS_MPC_STATUS_DEADLINE`; Clarabel, when called, gets the time that is left.
     pub deadline: f64,
     /// The vz bound is soft (exact penalty; the QP is always feasible): 1, or hard: 0
     /// (the QP can be infeasible, then the fallback applies). Default 1.
@@ -75,7 +76,7 @@ pub struct QuadrsMpcSettings {
 }
 
 impl QuadrsMpcSettings {
-    /// The C view of Rust settings (`deadline` from `time_limit`: infinity -> 0).
+    /// The C view of Rust settings (`deadline`: infinity -> 0).
     pub fn from_rust(s: &MpcSettings) -> Self {
         Self {
             struct_size: core::mem::size_of::<Self>(),
@@ -86,8 +87,8 @@ impl QuadrsMpcSettings {
             max_tilt: s.max_tilt,
             q: s.q,
             r: s.r,
-            deadline: if s.time_limit.is_finite() {
-                s.time_limit
+            deadline: if s.deadline.is_finite() {
+                s.deadline
             } else {
                 0.0
             },
@@ -116,9 +117,8 @@ impl QuadrsMpcSettings {
                 reason: "must be 0 or 1",
             })
         };
-        // The deadline is Clarabel's time limit for now; the solver's own `deadline`
-        // setting will take it when it exists (docs/ffi.md).
-        let time_limit = if self.deadline == 0.0 {
+        // C's 0 (none) is Rust's infinity.
+        let deadline = if self.deadline == 0.0 {
             f64::INFINITY
         } else if self.deadline.is_finite() && self.deadline > 0.0 {
             self.deadline
@@ -136,7 +136,7 @@ impl QuadrsMpcSettings {
             max_tilt: self.max_tilt,
             q: self.q,
             r: self.r,
-            time_limit,
+            deadline,
             vz_soft: f(self.vz_soft, "vz_soft")?,
             soft_penalty: self.soft_penalty,
             tilt_constraints: f(self.tilt_constraints, "tilt_constraints")?,
@@ -169,6 +169,11 @@ pub enum QuadrsMpcStatus {
     FallbackShifted = 2,
     /// The QP failed and no plan was left; the saturated LQR move was applied.
     FallbackLqr = 3,
+    /// The deadline passed before a plan was certified; the shifted previous plan (else
+    /// the saturated LQR move) was applied.
+    Deadline = 4,
+    /// The work budget (`MpcSettings::max_work`) ran out; applied as on a deadline.
+    WorkBudget = 5,
 }
 
 impl From<MpcStatus> for QuadrsMpcStatus {
@@ -178,6 +183,8 @@ impl From<MpcStatus> for QuadrsMpcStatus {
             MpcStatus::Solved => Self::Solved,
             MpcStatus::FallbackShifted => Self::FallbackShifted,
             MpcStatus::FallbackLqr => Self::FallbackLqr,
+            MpcStatus::Deadline => Self::Deadline,
+            MpcStatus::WorkBudget => Self::WorkBudget,
         }
     }
 }
@@ -186,7 +193,7 @@ impl From<MpcStatus> for QuadrsMpcStatus {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum QuadrsSolvePath {
-    /// No step yet.
+    /// No step yet, or no solver produced the applied plan (the deadline passed first).
     None = 0,
     /// Fast path: the unconstrained plan, feasible (certified).
     Unconstrained = 1,
@@ -221,7 +228,7 @@ pub struct QuadrsMpcInfo {
     pub steps: u64,
     /// Steps that applied a fallback.
     pub fallbacks: u64,
-    /// Steps whose Clarabel solve hit the deadline.
+    /// Steps whose deadline or work budget ran out before a plan was certified.
     pub deadline_misses: u64,
     /// Steps answered by the fast path (unconstrained or active set).
     pub fast_steps: u64,
@@ -383,7 +390,6 @@ pub unsafe extern "C" fn quadrs_mpc_step(
             let x = State::from(read_finite::<12>(x, "x")?);
             let u = out_ptr(u, "u")?;
             let t = finite_time(t)?;
-            let misses = mpc.status_counts().time_limit;
             let cmd = mpc.control(t, &x).map_err(Fail::run)?;
             if !cmd.iter().all(|v| v.is_finite()) {
                 // never seen: the MPC's command is finite by construction
@@ -393,17 +399,21 @@ pub unsafe extern "C" fn quadrs_mpc_step(
                 ));
             }
             write_array(u, &cmd.into());
-            Ok(step_code(mpc, misses))
+            Ok(step_code(mpc))
         })
     }
 }
 
-fn step_code(mpc: &Mpc, deadline_misses_before: u64) -> QuadrsCode {
+fn step_code(mpc: &Mpc) -> QuadrsCode {
     match mpc.last_status() {
         MpcStatus::Solved | MpcStatus::NotRun => QuadrsCode::Ok,
-        _ if mpc.status_counts().time_limit > deadline_misses_before => warn(
+        MpcStatus::Deadline => warn(
             QuadrsCode::WarnDeadline,
-            "the QP solver hit its deadline; the fallback command was applied",
+            "the step's deadline passed before a plan was certified; the fallback command was applied",
+        ),
+        MpcStatus::WorkBudget => warn(
+            QuadrsCode::WarnDeadline,
+            "the step's work budget ran out before a plan was certified; the fallback command was applied",
         ),
         MpcStatus::FallbackShifted => warn(
             QuadrsCode::WarnFallback,
@@ -436,7 +446,7 @@ pub unsafe extern "C" fn quadrs_mpc_info(m: *const QuadrsMpc, out: *mut QuadrsMp
                 solve_time: mpc.last_solve_time(),
                 steps: c.steps(),
                 fallbacks: c.fallbacks(),
-                deadline_misses: c.time_limit,
+                deadline_misses: c.deadline + c.work_budget,
                 fast_steps: p.unconstrained + p.active_set,
                 clarabel_steps: p.clarabel,
             };

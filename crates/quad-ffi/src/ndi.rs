@@ -12,7 +12,7 @@ use core::ffi::c_int;
 use nalgebra::Vector3;
 use quad_ctrl::control::andi::{Andi, AndiSettings};
 use quad_ctrl::control::ndi::{Ndi, NdiSettings};
-use quad_ctrl::{Controller, Observation};
+use quad_ctrl::{Controller, CtrlError, Observation};
 use quad_dyn::{AnyReference, Input, RotorLimits, State};
 
 /// Settings of NDI (and of ANDI's control law). Start from
@@ -51,6 +51,9 @@ pub struct QuadrsNdiSettings {
     pub max_yaw_rate: f64,
     /// Low-pass cutoff on the outer loop's feedback acceleration (Hz), 0 = off. Default 0.
     pub accel_filter_hz: f64,
+    /// Feed the reference's attitude rate and acceleration forward into the attitude
+    /// loop (`NdiSettings::attitude_feedforward`): 1 on, 0 off. Default 1.
+    pub attitude_feedforward: c_int,
     /// Smallest vertical force as a fraction of `m g`, in (0, 1]. Default 0.1.
     pub min_vertical_force: f64,
     /// Smallest rotor speed over hover speed (-), finite and >= 0. Default 0.25.
@@ -78,15 +81,16 @@ impl QuadrsNdiSettings {
             max_rate: s.max_rate,
             max_yaw_rate: s.max_yaw_rate,
             accel_filter_hz: s.accel_filter_hz,
+            attitude_feedforward: c_int::from(s.attitude_feedforward),
             min_vertical_force: s.min_vertical_force,
             min_speed_ratio: s.limits.min_speed_ratio,
             max_speed_ratio: s.limits.max_speed_ratio,
         }
     }
 
-    /// The Rust settings (validated by the constructors).
-    pub fn to_rust(&self) -> NdiSettings {
-        NdiSettings {
+    /// The Rust settings (checks the flag; the rest is validated by the constructors).
+    pub fn to_rust(&self) -> Result<NdiSettings, CtrlError> {
+        Ok(NdiSettings {
             kp: self.kp.into(),
             kv: self.kv.into(),
             ki: self.ki.into(),
@@ -100,13 +104,23 @@ impl QuadrsNdiSettings {
             max_rate: self.max_rate,
             max_yaw_rate: self.max_yaw_rate,
             accel_filter_hz: self.accel_filter_hz,
+            attitude_feedforward: match self.attitude_feedforward {
+                0 => false,
+                1 => true,
+                _ => {
+                    return Err(CtrlError::InvalidSetting {
+                        name: "attitude_feedforward",
+                        reason: "must be 0 or 1",
+                    })
+                }
+            },
             min_vertical_force: self.min_vertical_force,
             limits: RotorLimits {
                 min_speed_ratio: self.min_speed_ratio,
                 max_speed_ratio: self.max_speed_ratio,
             },
             dt: self.dt,
-        }
+        })
     }
 }
 
@@ -150,7 +164,12 @@ pub unsafe extern "C" fn quadrs_ndi_new(
         unsafe { clear_out(out, "out") }?;
         let model = unsafe { read_model(p) }?;
         let s = unsafe { read_settings(s, "s") }?;
-        let ndi = Ndi::new(model, AnyReference::default(), s.to_rust()).map_err(Fail::setup)?;
+        let ndi = Ndi::new(
+            model,
+            AnyReference::default(),
+            s.to_rust().map_err(Fail::setup)?,
+        )
+        .map_err(Fail::setup)?;
         // SAFETY: `out` checked non-NULL above.
         unsafe { publish(out, ndi) };
         Ok(QuadrsCode::Ok)
@@ -257,10 +276,33 @@ pub unsafe extern "C" fn quadrs_ndi_free(n: *mut QuadrsNdi) {
     unsafe { free_handle(n) }
 }
 
+/// Write ANDI's defaults (Rust's `AndiSettings::default()`: NDI's law with the slower
+/// horizontal outer loop, and the 18-state wind filter with the wind rate estimated) to
+/// `*ndi` and `*ukf`; a NULL pointer is skipped.
+///
+/// # Safety
+/// `ndi` NULL or writable for one `QuadrsNdiSettings`, `ukf` NULL or writable for one
+/// `QuadrsUkfSettings`.
+#[no_mangle]
+pub unsafe extern "C" fn quadrs_andi_settings_default(
+    ndi: *mut QuadrsNdiSettings,
+    ukf: *mut QuadrsUkfSettings,
+) {
+    let d = AndiSettings::default();
+    if !ndi.is_null() {
+        // SAFETY: non-NULL and writable (caller's contract).
+        unsafe { ndi.write_unaligned(QuadrsNdiSettings::from_rust(&d.ndi)) };
+    }
+    if !ukf.is_null() {
+        // SAFETY: non-NULL and writable (caller's contract).
+        unsafe { ukf.write_unaligned(QuadrsUkfSettings::from_rust(&d.ukf, &d.x0)) };
+    }
+}
+
 /// Build ANDI for the model `p`: the NDI law with `ndi`, on the estimate of the wind UKF
 /// with `ukf` (`ukf->dt` must equal `ndi->dt`; `ukf->x0` is the initial estimate of what
-/// the measurement set does not measure). Both defaults give Rust's
-/// `AndiSettings::default()`. Tracks the figure-8 until a setpoint is set. `*out` is
+/// the measurement set does not measure). [`quadrs_andi_settings_default`] writes
+/// Rust's `AndiSettings::default()` into both. Tracks the figure-8 until a setpoint is set. `*out` is
 /// the object, or NULL on any error.
 ///
 /// # Safety
@@ -280,7 +322,7 @@ pub unsafe extern "C" fn quadrs_andi_new(
         let ukf = unsafe { read_settings(ukf, "ukf") }?;
         let (ukf_settings, x0) = ukf.to_rust().map_err(Fail::setup)?;
         let settings = AndiSettings {
-            ndi: ndi.to_rust(),
+            ndi: ndi.to_rust().map_err(Fail::setup)?,
             ukf: ukf_settings,
             x0,
             ..AndiSettings::default()

@@ -7,7 +7,9 @@ use crate::error::{
 };
 use crate::model::{read_model, QuadrsParams};
 use core::ffi::c_int;
-use quad_ctrl::estimation::{BlockSigmas, MeasurementSet, SensorNoise, WindUkf, WindUkfSettings};
+use quad_ctrl::estimation::{
+    BlockSigmas, MeasurementSet, SensorNoise, WindModel, WindUkf, WindUkfSettings,
+};
 use quad_ctrl::CtrlError;
 use quad_dyn::{Input, State};
 
@@ -20,6 +22,18 @@ pub enum QuadrsMeasurement {
     /// The report's eq. 6.16: velocity and Euler rates (6); position, yaw and the
     /// tilt/wind split are not observable (docs/estimation.md).
     Report = 1,
+}
+
+/// How the filter models the wind (`QuadrsUkfSettings.wind_model`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum QuadrsWindModel {
+    /// `F_{k+1} = F_k + w_F` (report eq. 6.17): 15 states. The standalone filter's default.
+    RandomWalk = 0,
+    /// `F' = D`, `D` a random walk: 18 states (ANDI's default; `wind_rate_noise`,
+    /// `initial_wind_rate_sigma`). ANDI only: the standalone filter's outputs are sized
+    /// for the 15-state model.
+    Integrated = 1,
 }
 
 /// Standard deviations per block of the augmented state `[x; F]`.
@@ -97,6 +111,15 @@ pub struct QuadrsUkfSettings {
     pub initial_sigma: QuadrsBlockSigmas,
     /// Sensor noise; each measured block's sigma finite and > 0.
     pub sensor_noise: QuadrsSensorNoise,
+    /// A [`QuadrsWindModel`]. Default `QUADRS_WIND_MODEL_RANDOM_WALK` (ANDI's:
+    /// `QUADRS_WIND_MODEL_INTEGRATED`, see `quadrs_andi_settings_default`).
+    pub wind_model: c_int,
+    /// With the integrated model: density of the wind rate's random walk (N/s per
+    /// sqrt(s)), finite and > 0. Default 0.02.
+    pub wind_rate_noise: f64,
+    /// With the integrated model: initial standard deviation of the wind rate (N/s),
+    /// finite and > 0. Default 0.5.
+    pub initial_wind_rate_sigma: f64,
     /// Initial state estimate `x0[12]` (the measured components are replaced by the
     /// first measurement when ANDI primes the filter). Default zeros (at rest at the
     /// origin); finite.
@@ -106,6 +129,19 @@ pub struct QuadrsUkfSettings {
 impl QuadrsUkfSettings {
     /// The C view of Rust settings and an initial estimate.
     pub fn from_rust(s: &WindUkfSettings, x0: &State) -> Self {
+        let (wind_rate_noise, initial_wind_rate_sigma) = match s.wind_model {
+            WindModel::IntegratedRandomWalk {
+                rate_noise,
+                initial_rate_sigma,
+            } => (rate_noise, initial_rate_sigma),
+            WindModel::RandomWalk => match WindModel::INTEGRATED_DEFAULT {
+                WindModel::IntegratedRandomWalk {
+                    rate_noise,
+                    initial_rate_sigma,
+                } => (rate_noise, initial_rate_sigma),
+                WindModel::RandomWalk => (0.0, 0.0),
+            },
+        };
         Self {
             struct_size: core::mem::size_of::<Self>(),
             dt: s.dt,
@@ -122,6 +158,12 @@ impl QuadrsUkfSettings {
                 angle: s.sensor_noise.angle,
                 rate: s.sensor_noise.rate,
             },
+            wind_model: match s.wind_model {
+                WindModel::RandomWalk => QuadrsWindModel::RandomWalk as c_int,
+                WindModel::IntegratedRandomWalk { .. } => QuadrsWindModel::Integrated as c_int,
+            },
+            wind_rate_noise,
+            initial_wind_rate_sigma,
             x0: (*x0).into(),
         }
     }
@@ -144,6 +186,18 @@ impl QuadrsUkfSettings {
                 reason: "must be finite",
             });
         }
+        let wind_model = match self.wind_model {
+            0 => WindModel::RandomWalk,
+            1 => WindModel::IntegratedRandomWalk {
+                rate_noise: self.wind_rate_noise,
+                initial_rate_sigma: self.initial_wind_rate_sigma,
+            },
+            _ => return Err(CtrlError::InvalidSetting {
+                name: "wind_model",
+                reason:
+                    "must be QUADRS_WIND_MODEL_RANDOM_WALK (0) or QUADRS_WIND_MODEL_INTEGRATED (1)",
+            }),
+        };
         let n = self.sensor_noise;
         Ok((
             WindUkfSettings {
@@ -158,6 +212,7 @@ impl QuadrsUkfSettings {
                     angle: n.angle,
                     rate: n.rate,
                 },
+                wind_model,
                 ..WindUkfSettings::default()
             },
             State::from(self.x0),
@@ -169,8 +224,8 @@ impl QuadrsUkfSettings {
 pub struct QuadrsUkf(Handle<WindUkf>);
 opaque!(QuadrsUkf, WindUkf);
 
-/// Write the Rust defaults of the wind UKF (`WindUkfSettings::default()`, `x0` zeros;
-/// also ANDI's) to `*out`; NULL is a no-op.
+/// Write the Rust defaults of the wind UKF (`WindUkfSettings::default()`: the report's
+/// 15-state model; `x0` zeros) to `*out`; NULL is a no-op.
 ///
 /// # Safety
 /// `out` is NULL or valid for writing one `QuadrsUkfSettings`.
@@ -202,6 +257,13 @@ pub unsafe extern "C" fn quadrs_ukf_new(
         let model = unsafe { read_model(p) }?;
         let s = unsafe { read_settings(s, "s") }?;
         let (settings, x0) = s.to_rust().map_err(Fail::setup)?;
+        if settings.wind_model != WindModel::RandomWalk {
+            return Err(Fail::setup(CtrlError::InvalidSetting {
+                name: "wind_model",
+                reason: "the standalone filter has the 15-state model \
+                         (QUADRS_WIND_MODEL_RANDOM_WALK); ANDI takes both",
+            }));
+        }
         let ukf = WindUkf::new(model, settings, x0).map_err(Fail::setup)?;
         // SAFETY: `out` checked non-NULL above.
         unsafe { publish(out, ukf) };

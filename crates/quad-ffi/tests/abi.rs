@@ -105,6 +105,17 @@ fn ndi_settings() -> QuadrsNdiSettings {
     }
 }
 
+/// ANDI's defaults (`quadrs_andi_settings_default`).
+fn andi_settings() -> (QuadrsNdiSettings, QuadrsUkfSettings) {
+    let mut n = core::mem::MaybeUninit::<QuadrsNdiSettings>::uninit();
+    let mut f = core::mem::MaybeUninit::<QuadrsUkfSettings>::uninit();
+    // SAFETY: writes one struct each.
+    unsafe {
+        quadrs_andi_settings_default(n.as_mut_ptr(), f.as_mut_ptr());
+        (n.assume_init(), f.assume_init())
+    }
+}
+
 fn ukf_settings() -> QuadrsUkfSettings {
     let mut s = core::mem::MaybeUninit::<QuadrsUkfSettings>::uninit();
     // SAFETY: writes one struct.
@@ -192,15 +203,26 @@ fn defaults_are_the_rust_defaults() {
     assert_eq!(s.struct_size, core::mem::size_of::<QuadrsMpcSettings>());
     assert_eq!(s.deadline, 0.0);
     assert_eq!(s.to_rust().unwrap(), MpcSettings::default());
-    assert_eq!(ndi_settings().to_rust(), NdiSettings::default());
+    assert_eq!(ndi_settings().to_rust().unwrap(), NdiSettings::default());
     let (u, x0) = ukf_settings().to_rust().unwrap();
     assert_eq!(u, WindUkfSettings::default());
     assert_eq!(x0, State::zeros());
-    // ANDI = NDI defaults + UKF defaults
+    // ANDI's defaults: its own NDI gains and the 18-state filter
     let a = AndiSettings::default();
-    assert_eq!(a.ndi, NdiSettings::default());
-    assert_eq!(a.ukf, WindUkfSettings::default());
-    assert_eq!(a.x0, State::zeros());
+    let (n, f) = andi_settings();
+    assert_eq!(n.to_rust().unwrap(), a.ndi);
+    let (u, x0) = f.to_rust().unwrap();
+    assert_eq!(u, a.ukf);
+    assert_eq!(x0, a.x0);
+    assert_ne!(a.ukf, WindUkfSettings::default());
+    // the standalone filter refuses the 18-state model by name
+    let p = params();
+    let mut uk = null_mut();
+    // SAFETY: valid pointers.
+    let rc = unsafe { quadrs_ukf_new(&p, &f, &mut uk) };
+    assert_eq!(rc, code(QuadrsCode::ErrSettings), "{}", last_error());
+    assert!(last_error().contains("wind_model"), "{}", last_error());
+    assert!(uk.is_null());
 }
 
 #[test]
@@ -670,7 +692,14 @@ fn fallback_and_deadline_are_warnings_with_a_finite_command() {
     assert!(u.iter().all(|v| v.is_finite()));
     let i = info(m);
     assert_eq!(i.deadline_misses, 1);
-    assert_eq!(i.path, QuadrsSolvePath::Clarabel as i32);
+    assert_eq!(i.status, QuadrsMpcStatus::Deadline as i32);
+    // no solver produced the applied plan: the path is what Rust reports for the step
+    let mut r = Mpc::new(model, AnyReference::default(), s.to_rust().unwrap()).unwrap();
+    r.control(0.0, &State::zeros()).unwrap();
+    assert_eq!(r.last_status(), MpcStatus::Deadline);
+    assert_eq!(i.path, QuadrsSolvePath::from(r.last_path()) as i32);
+    assert_ne!(i.path, QuadrsSolvePath::ActiveSet as i32);
+    assert_ne!(i.path, QuadrsSolvePath::Unconstrained as i32);
     // SAFETY: live object.
     unsafe { quadrs_mpc_free(m) };
 }
@@ -763,11 +792,12 @@ fn ndi_andi_and_ukf_equal_rust_bit_for_bit() {
     let p = params();
     let n = ndi_settings();
     let f = ukf_settings();
+    let (an_n, an_f) = andi_settings();
     let (mut nd, mut an, mut uk) = (null_mut(), null_mut(), null_mut());
     // SAFETY: valid pointers.
     unsafe {
         assert_eq!(quadrs_ndi_new(&p, &n, &mut nd), OK);
-        assert_eq!(quadrs_andi_new(&p, &n, &f, &mut an), OK);
+        assert_eq!(quadrs_andi_new(&p, &an_n, &an_f, &mut an), OK);
         assert_eq!(quadrs_ukf_new(&p, &f, &mut uk), OK);
     }
     let mut rn = Ndi::new(model, AnyReference::default(), NdiSettings::default()).unwrap();
