@@ -297,17 +297,7 @@ pub fn ultimate_bound_par(
                     .map(|&sigma| one(sigma))
                     .collect::<Result<Vec<_>, _>>()
             };
-            match workers {
-                None => work()?,
-                Some(n) => rayon::ThreadPoolBuilder::new()
-                    .num_threads(n.max(1))
-                    .build()
-                    .map_err(|_| CtrlError::InvalidSetting {
-                        name: "workers",
-                        reason: "the thread pool could not be started",
-                    })?
-                    .install(work)?,
-            }
+            super::on_workers(workers, work)?
         }
     };
     for ((sup, mean), &sigma) in rows.into_iter().zip(sigmas) {

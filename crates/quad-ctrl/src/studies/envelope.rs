@@ -642,17 +642,7 @@ pub fn envelope_range(
             })
             .collect::<Result<Vec<_>, _>>()
     };
-    let outcomes = match workers {
-        None => work()?,
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
-            .build()
-            .map_err(|_| CtrlError::InvalidSetting {
-                name: "workers",
-                reason: "the thread pool could not be started",
-            })?
-            .install(work)?,
-    };
+    let outcomes = super::on_workers(workers, work)?;
     Ok(EnvelopeResult {
         controller: name.to_string(),
         outcomes,
