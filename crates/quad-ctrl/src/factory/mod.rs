@@ -24,7 +24,8 @@
 //! * `mpc`: `horizon`, `state_constraints`, `vz_max`, `vz_soft`, `soft_penalty`, `q` (12),
 //!   `r` (4), `relative_to_reference`, `tol`, `max_iter`, `deadline` (s, inf: none;
 //!   alias `time_limit`, not both), `max_work` (0: none),
-//!   `iterative_refinement`, `fast_path`, `admm_max_iter`, `admm_sigma`, `offset_free`,
+//!   `iterative_refinement`, `fast_path`, `admm_max_iter`, `admm_sigma`, `ipm_max_iter`
+//!   (the fast path's interior-point tier, 0: off), `offset_free`,
 //!   `tilt_constraints`, `max_tilt`, `rate_constraints`, `max_rate`, `max_yaw_rate`,
 //!   `envelope_penalty`,
 //!   `heading_frame`, `max_position_error` (inf: off), `tilt_compensation`,
@@ -481,6 +482,9 @@ fn apply_mpc(o: &mut Options, s: &mut MpcSettings) -> Result<(), FactoryError> {
     }
     if let Some(v) = o.take_usize("admm_max_iter")? {
         s.fast.admm_max_iter = v;
+    }
+    if let Some(v) = o.take_usize("ipm_max_iter")? {
+        s.fast.ipm_max_iter = v;
     }
     Ok(())
 }

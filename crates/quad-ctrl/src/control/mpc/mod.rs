@@ -311,6 +311,14 @@ impl Mpc {
                     self.last_solve_time = start.elapsed().as_secs_f64();
                     return Ok(u);
                 }
+                FastOutcome::InteriorPoint { .. } => {
+                    self.paths.interior_point += 1;
+                    self.last_path = SolvePath::InteriorPoint;
+                    self.store_fast_plan();
+                    let u = self.accept_plan(frame);
+                    self.last_solve_time = start.elapsed().as_secs_f64();
+                    return Ok(u);
+                }
                 FastOutcome::Declined(DeclineReason::Deadline) => {
                     return Ok(self.out_of_budget(t, x, start, Exhausted::Deadline));
                 }

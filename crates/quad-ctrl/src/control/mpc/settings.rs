@@ -506,6 +506,9 @@ impl MpcSettings {
         if !(f.admm_sigma.is_finite() && f.admm_sigma > 0.0) {
             return Err(bad("fast.admm_sigma", "must be finite and > 0"));
         }
+        if !(f.ipm_tol.is_finite() && f.ipm_tol > 0.0 && f.ipm_tol < 1e-3) {
+            return Err(bad("fast.ipm_tol", "must be in (0, 1e-3)"));
+        }
         Ok(())
     }
 }

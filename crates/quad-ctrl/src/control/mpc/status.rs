@@ -47,17 +47,22 @@ pub enum SolvePath {
     Unconstrained,
     /// Fast path, active-set plan certified by the KKT conditions.
     ActiveSet,
+    /// Fast path, the interior-point tier (every row held; converged to its KKT
+    /// tolerances).
+    InteriorPoint,
     /// Clarabel (the fast path declined or is off).
     Clarabel,
 }
 
 impl SolvePath {
-    /// Lower-case name (`"none"`, `"unconstrained"`, `"active_set"`, `"clarabel"`).
+    /// Lower-case name (`"none"`, `"unconstrained"`, `"active_set"`, `"interior_point"`,
+    /// `"clarabel"`).
     pub fn as_str(&self) -> &'static str {
         match self {
             Self::None => "none",
             Self::Unconstrained => "unconstrained",
             Self::ActiveSet => "active_set",
+            Self::InteriorPoint => "interior_point",
             Self::Clarabel => "clarabel",
         }
     }
@@ -73,6 +78,8 @@ pub struct PathCounts {
     /// Of `active_set`, the steps whose first guess came from the ADMM predictor (cold
     /// starts, or a warm start that did not certify).
     pub admm: u64,
+    /// Steps answered by the interior-point tier of the fast path.
+    pub interior_point: u64,
     /// Steps on which Clarabel was called.
     pub clarabel: u64,
 }
@@ -80,11 +87,12 @@ pub struct PathCounts {
 impl PathCounts {
     /// Share of steps answered by the fast path (0 when no step was taken).
     pub fn fast_share(&self) -> f64 {
-        let n = self.unconstrained + self.active_set + self.clarabel;
+        let fast = self.unconstrained + self.active_set + self.interior_point;
+        let n = fast + self.clarabel;
         if n == 0 {
             0.0
         } else {
-            (self.unconstrained + self.active_set) as f64 / n as f64
+            fast as f64 / n as f64
         }
     }
 }

@@ -41,6 +41,7 @@ mod active_set;
 mod admm;
 mod budget;
 mod factor;
+mod ipm;
 mod riccati;
 
 pub use budget::{Exhausted, StepBudget};
@@ -50,6 +51,7 @@ use super::settings::{RowKind, StateRow, StateRows};
 use crate::control::lqr::LqrDesign;
 use crate::error::CtrlError;
 use admm::Admm;
+use ipm::Ipm;
 use nalgebra::SMatrix;
 use quad_dyn::{Input, MatA, MatB, State, NU, NX};
 
@@ -154,6 +156,17 @@ pub struct FastSettings {
     /// Dual feasibility tolerance on multipliers, relative to `max(1, |lambda|_inf)`.
     /// Default 1e-9.
     pub tol_dual: f64,
+    /// Iteration limit of the interior-point tier (`fast/ipm/`), which holds every row
+    /// of the QP (rotor, vz, tilt and rate rows) and runs when the active-set tiers
+    /// decline, before Clarabel; 0 (the default) turns it off. Off by default because on
+    /// the recorded hard states it certifies only a few percent of the steps it is given
+    /// (its Newton directions lose their precision before its tolerances are met, and a
+    /// failed attempt adds its iterations to the step; docs/fastpath.md).
+    pub ipm_max_iter: usize,
+    /// Tolerance of the interior-point tier on each row's complementarity relative to
+    /// its multiplier, `t lambda / max(1, lambda)` (the slack of an active row, the
+    /// multiplier of an inactive one). Default 1e-9.
+    pub ipm_tol: f64,
 }
 
 impl Default for FastSettings {
@@ -166,6 +179,8 @@ impl Default for FastSettings {
             admm_max_iter: 200,
             admm_sigma: 10.0,
             tol_dual: 1e-9,
+            ipm_max_iter: 0,
+            ipm_tol: 1e-9,
         }
     }
 }
@@ -184,6 +199,14 @@ pub enum FastOutcome {
         /// ADMM iterations that predicted the first guess (0: the guess came from the
         /// previous step or from the unconstrained plan).
         admm_iterations: usize,
+    },
+    /// The interior-point tier converged (every row's residuals and complementarity
+    /// within tolerance, module [`ipm`](self) documentation) after `iterations` iterations.
+    InteriorPoint {
+        /// Interior-point iterations.
+        iterations: usize,
+        /// Rows found active at the answer (rotor and state rows).
+        active: usize,
     },
     /// The fast path gave up; the caller must solve with the QP solver.
     Declined(DeclineReason),
@@ -268,6 +291,12 @@ pub struct FastMpc {
     schur_table: Vec<f64>,
     /// Cold-start active-set predictor (`None` when `admm_max_iter == 0`).
     admm: Option<Admm>,
+    /// The interior-point tier (`None` when `ipm_max_iter == 0`).
+    ipm: Option<Box<Ipm>>,
+    /// The last answer came from the interior point with a tilt or rate row active
+    /// beyond the first stage: the next step goes to it directly (the active-set tiers
+    /// cannot hold those rows).
+    prefer_ipm: bool,
     // last result
     last_lambda_min: f64,
 }
@@ -351,6 +380,26 @@ impl FastMpc {
                 })?,
             )
         };
+        if !(settings.ipm_tol.is_finite() && settings.ipm_tol > 0.0) {
+            return Err(CtrlError::InvalidSetting {
+                name: "ipm_tol",
+                reason: "must be finite and > 0",
+            });
+        }
+        let ipm = (settings.ipm_max_iter > 0).then(|| {
+            Box::new(Ipm::new(
+                a,
+                b,
+                q_diag,
+                r_diag,
+                p_term,
+                n,
+                (du_lo, du_hi),
+                rows,
+                settings.ipm_max_iter,
+                settings.ipm_tol,
+            ))
+        });
         let m = settings.max_active;
         let mut fp = Self {
             horizon: n,
@@ -392,6 +441,8 @@ impl FastMpc {
             relaxed_in_scan: false,
             schur_table: Vec::new(),
             admm,
+            ipm,
+            prefer_ipm: false,
             last_lambda_min: 0.0,
         };
         if n <= SCHUR_TABLE_MAX_HORIZON {
@@ -485,6 +536,25 @@ impl FastMpc {
         }
         self.s_lin.iter_mut().for_each(|s| *s = Input::zeros());
         self.pass(x0, false, self.horizon);
+        if let Some(ipm) = self.ipm.as_mut() {
+            ipm.set_start(&self.us);
+        }
+        let out = self.active_set_tiers(x0, budget);
+        match out {
+            FastOutcome::Declined(
+                DeclineReason::Deadline | DeclineReason::WorkBudget | DeclineReason::NonFinite,
+            ) => out,
+            FastOutcome::Declined(_) if self.ipm.is_some() => self.interior_point(x0, budget),
+            _ => {
+                self.prefer_ipm = false;
+                out
+            }
+        }
+    }
+
+    /// The unconstrained certificate, then the active-set tiers (warm or cold guess, the
+    /// ADMM predictor) on the plan of the unconstrained pass just made.
+    fn active_set_tiers(&mut self, x0: &State, budget: &mut StepBudget) -> FastOutcome {
         if self.max_violation() <= self.settings.tol_primal {
             if self.other_rows_violated() {
                 return FastOutcome::Declined(DeclineReason::UnsupportedRow);
@@ -493,6 +563,9 @@ impl FastMpc {
             self.relaxed.iter_mut().for_each(|r| *r = Side::None);
             self.last_lambda_min = 0.0;
             return FastOutcome::Unconstrained;
+        }
+        if self.prefer_ipm && self.ipm.is_some() {
+            return FastOutcome::Declined(DeclineReason::UnsupportedRow);
         }
         // 2. first guess: the shifted previous set, else the violated constraints
         let cold = self.active.is_empty() && self.relaxed.iter().all(|r| !r.is_some());
