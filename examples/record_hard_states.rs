@@ -234,6 +234,96 @@ fn run_counts(data: &HardStates, settings: MpcSettings, cold: bool) -> Res<Repla
     Ok(r)
 }
 
+/// Replay the flights warm through the fast path and through Clarabel alone side by side
+/// (the same QP at every state) and compare the commands where the fast path answered.
+fn compare(horizons: &[usize], state_constraints: bool, ipm_max_iter: usize) -> Res<()> {
+    use quad_ctrl::control::mpc::SolvePath;
+    println!("| N | config | path | states | median / p99 / worst (ms) | max abs. command error vs Clarabel (N) | IPM iterations median / max |");
+    println!("|---|---|---|---|---|---|---|");
+    for &n in horizons {
+        let data = hard_states::load(n)?;
+        let model = Quadrotor::new(quad_ctrl::sim::Scenario::s1().params)?;
+        let mut settings = MpcSettings {
+            horizon: n,
+            state_constraints,
+            ..MpcSettings::default()
+        };
+        settings.fast.ipm_max_iter = ipm_max_iter;
+        let mut fast = Mpc::new(model, data.reference, settings)?;
+        let mut exact = Mpc::new(
+            model,
+            data.reference,
+            MpcSettings {
+                fast_path: false,
+                ..settings
+            },
+        )?;
+        // wall clock: run this on an idle machine (the thread clock ticks in jiffies here)
+        let mut clock: Option<hard_states::ThreadClock> = None;
+        let mut declined: std::collections::BTreeMap<String, u64> = Default::default();
+        let mut by_path: std::collections::BTreeMap<&str, (Vec<f64>, f64, Vec<usize>)> =
+            Default::default();
+        let mut all = Vec::new();
+        for f in &data.flights {
+            fast.reset();
+            exact.reset();
+            for (t, x) in &f.states {
+                let (dt, u) = match clock.as_mut() {
+                    Some(c) => c.time(|| fast.control(*t, x)),
+                    None => {
+                        let start = Instant::now();
+                        let u = fast.control(*t, x);
+                        (start.elapsed().as_secs_f64(), u)
+                    }
+                };
+                let u = u?;
+                let ue = exact.control(*t, x)?;
+                let err = if exact.last_status().as_str() == "solved" {
+                    (u - ue).amax()
+                } else {
+                    0.0
+                };
+                let path = fast.last_path();
+                let e = by_path.entry(path.as_str()).or_default();
+                e.0.push(dt);
+                if path != SolvePath::Clarabel {
+                    e.1 = e.1.max(err);
+                }
+                match fast.last_fast_outcome() {
+                    Some(FastOutcome::InteriorPoint { iterations, .. }) => e.2.push(iterations),
+                    Some(FastOutcome::Declined(why)) => {
+                        *declined.entry(format!("{why:?}")).or_default() += 1
+                    }
+                    _ => {}
+                }
+                all.push(dt);
+            }
+        }
+        let config = if state_constraints {
+            "control+state"
+        } else {
+            "control only"
+        };
+        for (path, (mut t, err, mut its)) in
+            by_path.into_iter().chain([("all", (all, 0.0, Vec::new()))])
+        {
+            let count = t.len();
+            let (med, p99, worst) = stats(&mut t);
+            its.sort_unstable();
+            let its = if its.is_empty() {
+                "-".to_string()
+            } else {
+                format!("{} / {}", its[its.len() / 2], its[its.len() - 1])
+            };
+            println!("| {n} | {config} | {path} | {count} | {med:.3} / {p99:.3} / {worst:.3} | {err:.2e} | {its} |");
+        }
+        if !declined.is_empty() {
+            eprintln!("N={n} {config}: fast path declined {declined:?}");
+        }
+    }
+    Ok(())
+}
+
 fn main() -> Res<()> {
     let args: Vec<String> = std::env::args().collect();
     match args.get(1).map(String::as_str) {
@@ -249,6 +339,19 @@ fn main() -> Res<()> {
                 .collect::<Result<_, _>>()?;
             measure(if hs.is_empty() { &HORIZONS } else { &hs })
         }
-        _ => Err("usage: record_hard_states record [seconds] [random] | measure [N ...]".into()),
+        Some("compare") => {
+            let control_only = args.iter().any(|a| a == "--control-only");
+            let ipm = if args.iter().any(|a| a == "--no-ipm") { 0 } else { 60 };
+            let hs: Vec<usize> = args[2..]
+                .iter()
+                .filter(|a| !a.starts_with("--"))
+                .map(|s| s.parse())
+                .collect::<Result<_, _>>()?;
+            compare(if hs.is_empty() { &HORIZONS } else { &hs }, !control_only, ipm)
+        }
+        _ => Err(
+            "usage: record_hard_states record [seconds] [random] | measure [N ...] | compare [N ...] [--control-only] [--no-ipm]"
+                .into(),
+        ),
     }
 }

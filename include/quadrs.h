@@ -96,6 +96,8 @@ typedef enum QuadrsSolvePath {
   QUADRS_SOLVE_PATH_ACTIVE_SET = 2,
   // Clarabel (the fast path declined or is off).
   QUADRS_SOLVE_PATH_CLARABEL = 3,
+  // Fast path: the interior-point tier (every row held, converged to its tolerances).
+  QUADRS_SOLVE_PATH_INTERIOR_POINT = 4,
 } QuadrsSolvePath;
 
 // Which state components the filter measures (`QuadrsUkfSettings.measurement`).

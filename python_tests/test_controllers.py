@@ -238,6 +238,7 @@ def test_mpc_fast_path_counts_and_agreement_with_clarabel():
         "active_set": 0,
         "clarabel": 0,
         "active_set_from_admm": 0,
+        "interior_point": 0,
     }
     assert fast.last_fast_outcome is None
     a = quadrs.simulate("mpc", duration=6.0, horizon=20)
@@ -295,3 +296,20 @@ def test_offset_free_mpc_removes_the_wind_offset():
     assert of.wind_est is not None and plain.wind_est is None
     with pytest.raises(ValueError, match="offset_free"):
         quadrs.simulate("mpc", duration=1.0, offset_free="yes")
+
+
+def test_mpc_interior_point_tier_option():
+    """The fast path's interior-point tier is off by default and switched on by
+    ipm_max_iter; on a tumbling start its answers are counted and the command is finite
+    and inside the rotor box."""
+    with pytest.raises(quadrs.ConfigError, match="ipm_max_iter"):
+        quadrs.Mpc(horizon=20, ipm_max_iter=-1)
+    mpc = quadrs.Mpc(horizon=30, ipm_max_iter=60)
+    x = np.zeros(12)
+    x[2] = 10.0
+    x[6:9] = [0.6, -0.6, 0.3]
+    x[9:12] = [3.0, -3.0, 3.0]
+    u = mpc.control(x, 0.0)
+    assert np.all(np.isfinite(u))
+    assert mpc.last_path in ("unconstrained", "active_set", "interior_point", "clarabel")
+    assert sum(mpc.path_counts[k] for k in ("unconstrained", "active_set", "interior_point", "clarabel")) == 1

@@ -201,6 +201,8 @@ pub enum QuadrsSolvePath {
     ActiveSet = 2,
     /// Clarabel (the fast path declined or is off).
     Clarabel = 3,
+    /// Fast path: the interior-point tier (every row held, converged to its tolerances).
+    InteriorPoint = 4,
 }
 
 impl From<SolvePath> for QuadrsSolvePath {
@@ -210,6 +212,7 @@ impl From<SolvePath> for QuadrsSolvePath {
             SolvePath::Unconstrained => Self::Unconstrained,
             SolvePath::ActiveSet => Self::ActiveSet,
             SolvePath::Clarabel => Self::Clarabel,
+            SolvePath::InteriorPoint => Self::InteriorPoint,
         }
     }
 }

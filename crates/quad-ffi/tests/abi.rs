@@ -1093,6 +1093,7 @@ fn solve_path_codes_match_the_rust_paths() {
         (SolvePath::Unconstrained, QuadrsSolvePath::Unconstrained),
         (SolvePath::ActiveSet, QuadrsSolvePath::ActiveSet),
         (SolvePath::Clarabel, QuadrsSolvePath::Clarabel),
+        (SolvePath::InteriorPoint, QuadrsSolvePath::InteriorPoint),
     ] {
         assert_eq!(QuadrsSolvePath::from(p), c);
     }

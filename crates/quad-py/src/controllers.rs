@@ -374,12 +374,12 @@ pub struct PyMpc {
     long_steps: bool,
 }
 
-/// A bound on the work of one MPC step, `horizon x (max_iter + admm_max_iter)`, or
-/// `horizon x max_work` when that work budget is smaller: each Clarabel iteration and
-/// each ADMM iteration costs time linear in the horizon.
+/// A bound on the work of one MPC step, `horizon x (max_iter + admm_max_iter +
+/// ipm_max_iter)`, or `horizon x max_work` when that work budget is smaller: each
+/// Clarabel, ADMM and interior-point iteration costs time linear in the horizon.
 pub fn step_work(s: &MpcSettings) -> u128 {
     let admm = if s.fast_path {
-        s.fast.admm_max_iter as u128
+        s.fast.admm_max_iter as u128 + s.fast.ipm_max_iter as u128
     } else {
         0
     };
@@ -532,10 +532,11 @@ impl PyMpc {
         )
     }
 
-    /// Which path answered each step: "unconstrained" and "active_set" (the certified
-    /// fast path) and "clarabel" (the interior-point solver behind it); these three add
-    /// up to the steps taken. "active_set_from_admm" counts the "active_set" steps whose
-    /// guess came from the ADMM predictor (cold starts).
+    /// Which path answered each step: "unconstrained", "active_set" and
+    /// "interior_point" (the certified fast path's tiers) and "clarabel" (the general
+    /// interior-point solver behind it); these four add up to the steps that reached a
+    /// solver. "active_set_from_admm" counts the "active_set" steps whose guess came from
+    /// the ADMM predictor (cold starts).
     #[getter]
     fn path_counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.lock(py)?.path_counts();
@@ -546,11 +547,13 @@ impl PyMpc {
                 ("active_set", c.active_set),
                 ("clarabel", c.clarabel),
                 ("active_set_from_admm", c.admm),
+                ("interior_point", c.interior_point),
             ],
         )
     }
 
-    /// Which path answered the last step: "none", "unconstrained", "active_set", "clarabel".
+    /// Which path answered the last step: "none", "unconstrained", "active_set",
+    /// "interior_point", "clarabel".
     #[getter]
     fn last_path(&self, py: Python<'_>) -> PyResult<&'static str> {
         Ok(self.lock(py)?.last_path().as_str())
@@ -559,7 +562,8 @@ impl PyMpc {
     /// What the fast path answered at the last step, or None (no step yet, or the fast
     /// path is off): {"outcome": "unconstrained"}, {"outcome": "active_set",
     /// "corrections": int, "active": int, "admm_iterations": int} (admm_iterations > 0
-    /// when the guess came from the ADMM predictor), or {"outcome": "declined",
+    /// when the guess came from the ADMM predictor), {"outcome": "interior_point",
+    /// "iterations": int, "active": int}, or {"outcome": "declined",
     /// "reason": "too_many_active" | "no_certificate" | "degenerate" | "non_finite"}.
     #[getter]
     fn last_fast_outcome<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
@@ -578,6 +582,11 @@ impl PyMpc {
                 d.set_item("corrections", corrections)?;
                 d.set_item("active", active)?;
                 d.set_item("admm_iterations", admm_iterations)?;
+            }
+            FastOutcome::InteriorPoint { iterations, active } => {
+                d.set_item("outcome", "interior_point")?;
+                d.set_item("iterations", iterations)?;
+                d.set_item("active", active)?;
             }
             FastOutcome::Declined(reason) => {
                 d.set_item("outcome", "declined")?;

@@ -427,17 +427,19 @@ class Mpc:
         they add up to the steps taken) and failed solves by cause."""
     @property
     def path_counts(self) -> Dict[str, int]:
-        """Steps answered per path: unconstrained, active_set (fast path), clarabel (these
-        three add up to the steps taken), and active_set_from_admm (the active_set steps
-        whose guess came from the ADMM predictor)."""
+        """Steps answered per path: unconstrained, active_set, interior_point (the fast
+        path's tiers; interior_point only with ipm_max_iter > 0), clarabel (these four add
+        up to the steps that reached a solver), and active_set_from_admm (the active_set
+        steps whose guess came from the ADMM predictor)."""
     @property
     def last_path(self) -> str:
-        """none | unconstrained | active_set | clarabel."""
+        """none | unconstrained | active_set | interior_point | clarabel."""
     @property
     def last_fast_outcome(self) -> Optional[Dict[str, Union[str, int]]]:
         """The fast path's last answer: {"outcome": "unconstrained"}, {"outcome":
-        "active_set", "corrections", "active", "admm_iterations"}, or {"outcome":
-        "declined", "reason"}; None before the first step or with the fast path off."""
+        "active_set", "corrections", "active", "admm_iterations"}, {"outcome":
+        "interior_point", "iterations", "active"}, or {"outcome": "declined", "reason"};
+        None before the first step or with the fast path off."""
     @property
     def horizon(self) -> int: ...
     def reset(self) -> None: ...
