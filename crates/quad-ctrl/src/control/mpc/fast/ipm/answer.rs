@@ -31,7 +31,7 @@ impl FastMpc {
         self.us.copy_from_slice(ipm.inputs());
         // hard state rows on the rolled-out plan (the soft ones are penalties)
         let tol = self.settings.tol_primal;
-        let rows = if self.vz.is_some() { 1 } else { 0 };
+        let vz_rows = usize::from(self.vz.is_some());
         let hard_vz = matches!(self.vz, VzBound::Hard { .. });
         let hard_ok = self.other_rows.as_slice().iter().all(|r| {
             r.is_soft()
@@ -67,7 +67,7 @@ impl FastMpc {
                 let side = ipm.state_row_active(k, j);
                 let relaxed = ipm.slack(k, j) > relaxed_floor;
                 active += usize::from(side.is_some() || relaxed);
-                if j < rows {
+                if j < vz_rows {
                     if relaxed {
                         self.relaxed[k] = Side::of(self.xs[k][VZ] > 0.0);
                     } else if let Some(upper) = side {

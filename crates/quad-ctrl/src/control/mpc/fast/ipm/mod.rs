@@ -28,7 +28,7 @@
 //! P_N = Q~_N;  G_s = R~_s + B' P_{s+1} B;  K_s = G_s^-1 B' P_{s+1} A;
 //! P_s = Q~_s + A' P_{s+1} A - (B' P_{s+1} A)' K_s
 //! ```
-//! (`A` is applied through its 26 nonzeros), whose factors serve both the predictor and
+//! (`A` is applied through its nonzeros), whose factors serve both the predictor and
 //! the corrector solve. The dynamics multipliers are the costates of that LQ problem.
 //!
 //! # The certificate
@@ -175,8 +175,6 @@ pub(super) struct Ipm {
     dsig: Vec<PerRow>,
     dt: Vec<Rows>,
     dlam: Vec<Rows>,
-    dt_aff: Vec<Rows>,
-    dl_aff: Vec<Rows>,
     // the direction before a refinement, and the residual it leaves
     du1: Vec<Input>,
     dx1: Vec<State>,
@@ -283,8 +281,6 @@ impl Ipm {
             dsig: vec![zp; n],
             dt: vec![zr; n],
             dlam: vec![zr; n],
-            dt_aff: vec![zr; n],
-            dl_aff: vec![zr; n],
             du1: vec![Input::zeros(); n],
             dx1: vec![State::zeros(); n + 1],
             dsig1: vec![zp; n],
@@ -452,13 +448,11 @@ impl Ipm {
             }
             m_aff /= count;
             let centering = (m_aff / mu).clamp(0.0, 1.0).powi(3);
-            // corrector: r_c = t lambda + dt_aff dlambda_aff - sigma mu
+            // corrector: r_c = t lambda + dt_aff dlambda_aff - sigma mu (`dt`, `dlam` still
+            // hold the affine direction)
             for s in 0..self.n {
-                self.dt_aff[s] = self.dt[s];
-                self.dl_aff[s] = self.dlam[s];
                 for i in self.used_rows() {
-                    self.rc[s][i] = self.t[s][i] * self.lam[s][i]
-                        + self.dt_aff[s][i] * self.dl_aff[s][i]
+                    self.rc[s][i] = self.t[s][i] * self.lam[s][i] + self.dt[s][i] * self.dlam[s][i]
                         - centering * mu;
                 }
             }
