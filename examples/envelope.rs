@@ -3,15 +3,16 @@
 //! ```text
 //! cargo run --release --example envelope -- --ctrl lqr --reference hover --starts 1000
 //! cargo run --release --example envelope -- --ctrl mpc --set horizon=200 --reference figure8
+//! cargo run --release --example envelope -- --ctrl mpc --set horizon=10 --reference figure8 --trace 610
 //! ```
 //!
 //! Prints the recovery rate per kind of start, then every start that was not recovered.
 #![allow(clippy::print_stdout)]
 
 use clap::{Parser, ValueEnum};
-use quad_ctrl::factory::Options;
-use quad_ctrl::sim::Cancel;
-use quad_ctrl::studies::envelope::{envelope, EnvelopeSettings};
+use quad_ctrl::factory::{build, Options, Setup};
+use quad_ctrl::sim::{simulate_with, Cancel};
+use quad_ctrl::studies::envelope::{envelope, fly, starts, EnvelopeSettings};
 use quad_dyn::AnyReference;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -53,6 +54,66 @@ struct Args {
     /// Print every start that was not recovered.
     #[arg(long)]
     failures: bool,
+    /// Fly only start INDEX (its number in the `--failures` list) and its nominal run,
+    /// and print the trajectory every `--trace-every` seconds.
+    #[arg(long, value_name = "INDEX")]
+    trace: Option<usize>,
+    /// Sampling period of `--trace` (s).
+    #[arg(long, default_value_t = 0.5)]
+    trace_every: f64,
+}
+
+/// Fly start `index` and its nominal run and print both side by side.
+fn trace(args: &Args, s: &EnvelopeSettings, index: usize) -> Result<(), String> {
+    let all = starts(s);
+    let start = all
+        .get(index)
+        .ok_or_else(|| format!("--trace {index}: the study has {} starts", all.len()))?;
+    let fly_one = |st: &quad_ctrl::studies::envelope::Start| {
+        let sc = s.scenario(st);
+        let mut ctrl = build(&args.ctrl, &Setup::from_scenario(&sc), s.options.clone())
+            .map_err(|e| e.to_string())?;
+        simulate_with(ctrl.as_mut(), &sc, &Cancel::never()).map_err(|e| e.to_string())
+    };
+    let run = fly_one(start)?;
+    let nominal = fly_one(&s.nominal(start))?;
+    let x = &start.x0;
+    println!(
+        "start #{index} {} t0={:.2} x0=[{:.2} {:.2} {:.2} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2}]",
+        start.kind.as_str(), start.t0,
+        x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10], x[11]
+    );
+    let o = fly(&args.ctrl, s, start, &Cancel::never()).map_err(|e| e.to_string())?;
+    println!(
+        "recovered: {}{}; peak tilt {:.2} rad, after 1 s {:.2} rad; final error to nominal {:.2} m",
+        o.recovered,
+        o.failure
+            .map(|f| format!(" ({})", f.name()))
+            .unwrap_or_default(),
+        o.peak_tilt,
+        o.late_tilt,
+        o.final_error
+    );
+    println!(
+        "| t (s) | x y z (m) | vx vy vz (m/s) | tilt (rad) | yaw (rad) | err to ref (m) | err to nominal (m) | collective cmd (N) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    let every = (args.trace_every / 0.02).round().max(1.0) as usize;
+    let log = &run.log;
+    for i in (0..log.len()).step_by(every) {
+        let (x, r) = (&log.x[i], &log.x_ref[i]);
+        let tilt = (x[6].cos() * x[7].cos()).clamp(-1.0, 1.0).acos();
+        let e_ref = ((x[0] - r[0]).powi(2) + (x[1] - r[1]).powi(2) + (x[2] - r[2]).powi(2)).sqrt();
+        let e_nom = nominal.log.x.get(i).map_or(f64::NAN, |n| {
+            ((x[0] - n[0]).powi(2) + (x[1] - n[1]).powi(2) + (x[2] - n[2]).powi(2)).sqrt()
+        });
+        println!(
+            "| {:.2} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            log.t[i], x[0], x[1], x[2], x[3], x[4], x[5], tilt, x[8], e_ref, e_nom,
+            log.u_cmd[i].sum()
+        );
+    }
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -74,6 +135,15 @@ fn main() -> ExitCode {
     };
     if let Ref::Figure8 = args.reference {
         s.reference = AnyReference::default();
+    }
+    if let Some(index) = args.trace {
+        return match trace(&args, &s, index) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        };
     }
     let start = Instant::now();
     let r = match envelope(&args.ctrl, &s, args.workers, &Cancel::never()) {

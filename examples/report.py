@@ -76,6 +76,7 @@ REPORT_MPC = {
     "max_position_error": float("inf"),
     "tilt_compensation": False,
     "exact_attitude": False,
+    "max_vertical_speed": float("inf"),
 }
 
 

@@ -205,6 +205,10 @@ typedef struct QuadrsMpcSettings {
   // Largest position error the QP sees (m), > 0; `INFINITY` turns the reference
   // governor off. Default 3.
   double max_position_error;
+  // Envelope bound on the predicted vertical speed (m/s) when `state_constraints` is
+  // 0, soft with `envelope_penalty`; >= 2, `INFINITY` turns it off. Default 5
+  // (`MpcSettings::max_vertical_speed`).
+  double max_vertical_speed;
 } QuadrsMpcSettings;
 
 // What the MPC did at its last step, and counters since construction or reset.

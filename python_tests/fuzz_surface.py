@@ -578,6 +578,7 @@ CONTROLLER_OPTIONS = {
         "envelope_penalty": dict(ok=(1e6, 1e3), bad=(0.0, -1.0, NAN, INF), extreme=(1e300, 1e-300)),
         "max_yaw_error": dict(ok=(0.5, math.pi), bad=(0.0, 3.2, -1.0, NAN)),
         "max_position_error": dict(ok=(3.0, INF), bad=(0.0, -1.0, NAN), extreme=(1e300, 1e-300)),
+        "max_vertical_speed": dict(ok=(5.0, INF), bad=(0.0, 1.9, -1.0, NAN), extreme=(2.0, 1e300)),
     },
     "open_loop": {"thrust": dict(ok=(1.0, [1.0, 1.0, 1.2, 0.9], 0.5),
                                  bad=(-1.0, [1.0, 2.0], NAN), extreme=(1e300,))},

@@ -12,7 +12,7 @@ use quad_ctrl::control::envelope::tilt;
 use quad_ctrl::factory::{build, OptValue, Options, Setup};
 use quad_ctrl::sim::Cancel;
 use quad_ctrl::sim::{simulate, LossReason, Scenario, WindSpec};
-use quad_ctrl::studies::envelope::{envelope, EnvelopeSettings, StartKind};
+use quad_ctrl::studies::envelope::{envelope, fly, starts, EnvelopeSettings, StartKind};
 use quad_ctrl::CtrlError;
 use quad_dyn::prelude::*;
 
@@ -70,6 +70,43 @@ fn mpc_recovers_in_both_constraint_configurations() {
         o.insert("state_constraints", OptValue::Bool(state_constraints));
         assert_all_recovered("mpc", o, hover());
     }
+}
+
+/// Envelope start #610 of the 1000-start figure-8 study (seed 0: 18 m above the
+/// reference, climbing at 4.6 m/s, in the gust) is lost by the control-only MPC at
+/// N = 10 when its prediction may descend at any speed (it falls at 10 m/s with the
+/// collective near zero while tilted at `max_tilt`, and the gust carries it 50 m away),
+/// and recovered with the envelope's vertical-speed bound (`max_vertical_speed`,
+/// default 5 m/s; docs/mpc.md).
+#[test]
+fn envelope_vz_bound_recovers_the_start_the_control_only_mpc_lost() {
+    let judge = |max_vertical_speed: f64| {
+        let mut o = Options::new();
+        o.insert("horizon", OptValue::Int(10));
+        o.insert("state_constraints", OptValue::Bool(false));
+        o.insert("max_vertical_speed", OptValue::Float(max_vertical_speed));
+        let s = EnvelopeSettings {
+            reference: AnyReference::default(),
+            starts: 1000,
+            seed: 0,
+            options: o,
+            ..EnvelopeSettings::default()
+        };
+        let start = starts(&s)[610];
+        assert!(
+            start.x0[2] > 25.0 && start.x0[5] > 4.0,
+            "the start moved: {start:?}"
+        );
+        fly("mpc", &s, &start, &Cancel::never()).unwrap()
+    };
+    let bounded = judge(5.0);
+    assert!(bounded.recovered, "{:?}", bounded.failure);
+    let unbounded = judge(f64::INFINITY);
+    assert!(!unbounded.recovered);
+    assert_eq!(
+        unbounded.failure.map(|f| f.name()).as_deref(),
+        Some("lost:position_error")
+    );
 }
 
 /// The report's LQR (clamped per rotor, no envelope measures) flips the vehicle from 3 m

@@ -73,6 +73,10 @@ pub struct QuadrsMpcSettings {
     /// Largest position error the QP sees (m), > 0; `INFINITY` turns the reference
     /// governor off. Default 3.
     pub max_position_error: f64,
+    /// Envelope bound on the predicted vertical speed (m/s) when `state_constraints` is
+    /// 0, soft with `envelope_penalty`; >= 2, `INFINITY` turns it off. Default 5
+    /// (`MpcSettings::max_vertical_speed`).
+    pub max_vertical_speed: f64,
 }
 
 impl QuadrsMpcSettings {
@@ -105,6 +109,7 @@ impl QuadrsMpcSettings {
             min_speed_ratio: s.limits.min_speed_ratio,
             max_speed_ratio: s.limits.max_speed_ratio,
             max_position_error: s.max_position_error,
+            max_vertical_speed: s.max_vertical_speed,
         }
     }
 
@@ -152,6 +157,7 @@ impl QuadrsMpcSettings {
                 max_speed_ratio: self.max_speed_ratio,
             },
             max_position_error: self.max_position_error,
+            max_vertical_speed: self.max_vertical_speed,
             ..MpcSettings::default()
         })
     }

@@ -350,7 +350,7 @@ fn null_pointers_are_refused_with_their_name() {
 #[test]
 fn every_bad_mpc_setting_is_refused_by_name() {
     type Edit = fn(&mut QuadrsMpcSettings);
-    let cases: [(&str, Edit); 22] = [
+    let cases: [(&str, Edit); 23] = [
         ("horizon", |s| s.horizon = 0),
         ("horizon", |s| s.horizon = 10_001),
         ("dt", |s| s.dt = 0.0),
@@ -370,6 +370,7 @@ fn every_bad_mpc_setting_is_refused_by_name() {
         ("max_rate", |s| s.max_rate = 0.0),
         ("max_yaw_rate", |s| s.max_yaw_rate = f64::NAN),
         ("envelope_penalty", |s| s.envelope_penalty = -1.0),
+        ("max_vertical_speed", |s| s.max_vertical_speed = 1.0),
         ("max_iter", |s| s.max_iter = 0),
         ("tol", |s| s.tol = 1.0),
         ("max_speed_ratio", |s| s.max_speed_ratio = 0.1),

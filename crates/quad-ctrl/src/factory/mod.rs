@@ -27,7 +27,7 @@
 //!   `iterative_refinement`, `fast_path`, `admm_max_iter`, `admm_sigma`, `ipm_max_iter`
 //!   (the fast path's interior-point tier, 0: off), `offset_free`,
 //!   `tilt_constraints`, `max_tilt`, `rate_constraints`, `max_rate`, `max_yaw_rate`,
-//!   `envelope_penalty`,
+//!   `envelope_penalty`, `max_vertical_speed` (m/s, inf: off),
 //!   `heading_frame`, `max_position_error` (inf: off), `tilt_compensation`,
 //!   `exact_attitude`, `max_yaw_error`.
 //! * `open_loop`: `thrust` (4, or one number; N).
@@ -476,6 +476,9 @@ fn apply_mpc(o: &mut Options, s: &mut MpcSettings) -> Result<(), FactoryError> {
             key: "max_work",
             reason: format!("is too large: {v}"),
         })?;
+    }
+    if let Some(v) = o.take_f64_or_inf("max_vertical_speed")? {
+        s.max_vertical_speed = v;
     }
     if let Some(v) = o.take_f64_or_inf("max_position_error")? {
         s.max_position_error = v;

@@ -120,6 +120,9 @@ impl StateRow {
     }
 }
 
+/// The MPC's default envelope vertical-speed bound (m/s), [`MpcSettings::max_vertical_speed`].
+pub const DEFAULT_MAX_VERTICAL_SPEED: f64 = 5.0;
+
 /// The MPC's default roll and pitch rate limit (rad/s), [`MpcSettings::max_rate`].
 pub const MPC_DEFAULT_MAX_RATE: f64 = 5.0;
 
@@ -294,6 +297,17 @@ pub struct MpcSettings {
     /// rate run (no row bounds it) and the tilted vehicle's body rate passes the
     /// supervision's limit (measured, docs/mpc.md).
     pub max_yaw_rate: f64,
+    /// Envelope bound on the vertical speed of the prediction (m/s), soft with the
+    /// penalty [`MpcSettings::envelope_penalty`], used when the report's vz bound is off
+    /// (`state_constraints = false`, Table 4.1's configuration); with the vz bound on,
+    /// `vz_max` governs. The hover-linear model gives the vehicle `g` of horizontal
+    /// acceleration per rad of tilt whatever its collective; a plan that descends fast
+    /// holds the collective far below hover, and the tilted vehicle then has little of
+    /// the horizontal authority the plan counts on (measured on an envelope start that
+    /// fell 25 m at 10 m/s, tilted at `max_tilt` with a collective of 5 % of hover, and
+    /// was lost: docs/mpc.md). Infinity turns it off; otherwise finite and >= 2 m/s.
+    /// Default 5 (the envelope's largest start velocity offset).
+    pub max_vertical_speed: f64,
     /// Exact-penalty weight of the tilt and rate bounds (cost units per rad or rad/s of
     /// violation, per predicted step). Default 1e6: with the report's weights and position
     /// errors of a few metres the multipliers of the hard bounds reach the order of 1e5,
@@ -358,6 +372,7 @@ impl Default for MpcSettings {
             max_rate: MPC_DEFAULT_MAX_RATE,
             max_yaw_rate: DEFAULT_MAX_YAW_RATE,
             envelope_penalty: 1e6,
+            max_vertical_speed: DEFAULT_MAX_VERTICAL_SPEED,
             heading_frame: true,
             max_position_error: 3.0,
             tilt_compensation: true,
@@ -392,10 +407,18 @@ impl MpcSettings {
         }
     }
 
-    /// The state bounds of the QP in their one typed form: the vz bound (if any) first,
-    /// then the four tilt rows and the two rate rows (if any).
+    /// The state bounds of the QP in their one typed form: the vz bound (if any; without
+    /// the report's, the envelope's [`MpcSettings::max_vertical_speed`]) first, then the
+    /// four tilt rows and the three rate rows (if any).
     pub fn state_rows(&self) -> StateRows {
-        let mut rows = StateRows::from_vz(self.vz_bound());
+        let vz = match self.vz_bound() {
+            VzBound::None if self.max_vertical_speed.is_finite() => VzBound::Soft {
+                vz_max: self.max_vertical_speed,
+                rho: self.envelope_penalty,
+            },
+            vz => vz,
+        };
+        let mut rows = StateRows::from_vz(vz);
         if self.tilt_constraints {
             let rho = Some(self.envelope_penalty);
             let t = self.max_tilt;
@@ -440,6 +463,7 @@ impl MpcSettings {
             max_position_error: f64::INFINITY,
             tilt_compensation: false,
             exact_attitude: false,
+            max_vertical_speed: f64::INFINITY,
             ..Self::default()
         }
     }
@@ -484,6 +508,12 @@ impl MpcSettings {
         if !(self.envelope_penalty.is_finite() && self.envelope_penalty > 0.0) {
             return Err(bad("envelope_penalty", "must be finite and > 0"));
         }
+        if self.max_vertical_speed.is_nan() || self.max_vertical_speed < 2.0 {
+            return Err(bad(
+                "max_vertical_speed",
+                "must be >= 2 m/s (infinity turns the envelope vz bound off)",
+            ));
+        }
         if self.max_position_error.is_nan() || self.max_position_error <= 0.0 {
             return Err(bad(
                 "max_position_error",
@@ -519,6 +549,52 @@ mod tests {
 
     /// The tilt octagon lies inside the cone `acos(cos phi cos theta) <= max_tilt` and
     /// touches it at its eight vertices.
+    /// Without the report's vz bound the QP gets the envelope's, soft with the envelope
+    /// penalty; with it, the report's bound and penalty govern; infinity removes it; the
+    /// report's QPs have neither the envelope bound nor the tilt and rate rows.
+    #[test]
+    fn envelope_vz_bound_applies_only_without_the_report_bound() {
+        let co = MpcSettings::control_only();
+        assert_eq!(
+            co.state_rows().vz_bound(),
+            VzBound::Soft {
+                vz_max: DEFAULT_MAX_VERTICAL_SPEED,
+                rho: co.envelope_penalty
+            }
+        );
+        let d = MpcSettings::default();
+        assert_eq!(
+            d.state_rows().vz_bound(),
+            VzBound::Soft {
+                vz_max: 1.5,
+                rho: 1e4
+            }
+        );
+        let off = MpcSettings {
+            max_vertical_speed: f64::INFINITY,
+            ..co
+        };
+        assert_eq!(off.state_rows().vz_bound(), VzBound::None);
+        assert!(MpcSettings::report(false).state_rows().is_empty());
+        assert_eq!(MpcSettings::report(true).state_rows().len(), 1);
+        for bad in [1.9, 0.0, -1.0, f64::NAN] {
+            let s = MpcSettings {
+                max_vertical_speed: bad,
+                ..co
+            };
+            assert!(
+                matches!(
+                    s.validate(),
+                    Err(CtrlError::InvalidSetting {
+                        name: "max_vertical_speed",
+                        ..
+                    })
+                ),
+                "{bad}"
+            );
+        }
+    }
+
     #[test]
     fn tilt_octagon_is_inscribed_in_the_cone() {
         let s = MpcSettings::default();
