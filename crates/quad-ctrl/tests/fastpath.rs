@@ -431,12 +431,13 @@ fn hand_over(s: &Setup, fp: &mut FastMpc, x0: &State, plan: &DVector<f64>, n: us
         x = s.a * x + s.b * u;
         let vz = x[5];
         if (vz.abs() - 1.5).abs() < 1e-7 {
-            active.push(Constraint::Vz {
+            active.push(Constraint::Row {
                 k: k + 1,
+                row: 0,
                 upper: vz > 0.0,
             });
         } else if vz.abs() > 1.5 {
-            relaxed.push((k + 1, vz > 0.0));
+            relaxed.push((k + 1, 0, vz > 0.0));
         }
     }
     fp.set_active_set(active, relaxed);
@@ -572,7 +573,10 @@ fn cold_start_via_admm_is_allocation_free() {
     for step in 0..5 {
         let refs = figure8_refs(0.02 * step as f64, n);
         fp.refs_mut().copy_from_slice(&refs);
-        fp.set_active_set(core::iter::empty(), core::iter::empty());
+        fp.set_active_set(
+            core::iter::empty(),
+            core::iter::empty::<(usize, usize, bool)>(),
+        );
         let x = State::zeros();
         let (out, used) = common::count(|| fp.solve(&x));
         assert_eq!(used, 0, "cold start allocated ({out:?})");

@@ -1,18 +1,20 @@
-//! The fast path's interior-point tier (`FastSettings::ipm_max_iter > 0`) against
-//! Clarabel on hard closed-loop states, where tilt and rate rows are active.
+//! The fast path's active-set tiers holding tilt and rate rows, and its interior-point
+//! tier (`FastSettings::ipm_max_iter > 0`), against Clarabel on hard closed-loop
+//! states, where tilt and rate rows are active.
 //!
 //! The states come from the envelope study's tumbling and falling corner starts flown
 //! by the default MPC; each is then solved by an MPC with the tier on (replayed in
 //! order, so its warm starts are the ones it would see) and by a Clarabel-only MPC on
-//! the same QP. Whenever the tier answers, its command must equal Clarabel's (tol 1e-11)
-//! to 1e-6 relative, and the step must allocate nothing (no Clarabel call).
+//! the same QP. Whenever a fast tier answers, its command must equal Clarabel's
+//! (tol 1e-11) to 1e-6 relative, and the step must allocate nothing (no Clarabel call).
 
-use quad_ctrl::control::mpc::fast::FastOutcome;
-use quad_ctrl::control::mpc::{Mpc, MpcSettings, SolvePath};
+use quad_ctrl::control::mpc::exact::{active_set, solve_on_active_set};
+use quad_ctrl::control::mpc::fast::{Constraint, FastOutcome};
+use quad_ctrl::control::mpc::{Mpc, MpcSettings, RowKind, SolvePath};
 use quad_ctrl::sim::simulate;
 use quad_ctrl::studies::envelope::{starts, EnvelopeSettings, StartKind};
 use quad_ctrl::Controller;
-use quad_dyn::{Quadrotor, State};
+use quad_dyn::{Input, Quadrotor, State};
 
 mod common;
 
@@ -61,63 +63,158 @@ fn hard_states() -> (Quadrotor, quad_dyn::AnyReference, Vec<Vec<(f64, State)>>) 
     (model.unwrap(), es.reference, flights)
 }
 
-#[test]
-fn interior_point_answers_equal_clarabel_and_allocate_nothing() {
+/// One step's record of [`replay`].
+struct Step {
+    path: SolvePath,
+    outcome: Option<FastOutcome>,
+    /// Relative difference of the QP's first move to the exact solution on Clarabel's
+    /// active set when that is certified (`exact`), else to Clarabel's.
+    rel: f64,
+    exact: bool,
+    allocs: u64,
+    /// The fast path's active set holds a tilt or rate row.
+    envelope_row_active: bool,
+}
+
+/// Replay the hard flights through an MPC with `settings` and a Clarabel-only MPC on the
+/// same QP, step by step.
+fn replay(settings: MpcSettings) -> Vec<Step> {
     let (model, reference, flights) = hard_states();
-    let mut with_ipm = MpcSettings {
-        horizon: HORIZON,
-        ..MpcSettings::default()
-    };
-    with_ipm.fast.ipm_max_iter = 60;
-    let mut ipm = Mpc::new(model, reference, with_ipm).unwrap();
+    let mut mpc = Mpc::new(model, reference, settings).unwrap();
     let mut exact = Mpc::new(
         model,
         reference,
         MpcSettings {
             fast_path: false,
-            ..with_ipm
+            ..settings
         },
     )
     .unwrap();
     let hover = model.hover_input();
-    let (mut answered, mut states, mut worst) = (0, 0, 0.0_f64);
-    let mut counted = 0;
+    let mut steps = Vec::new();
     for flight in &flights {
-        counted += ipm.path_counts().interior_point;
-        ipm.reset();
+        mpc.reset();
         exact.reset();
         for (t, x) in flight {
-            let (u, allocs) = common::count(|| ipm.control(*t, x).unwrap());
+            let (u, allocs) = common::count(|| mpc.control(*t, x).unwrap());
             let ue = exact.control(*t, x).unwrap();
             assert!(u.iter().all(|v| v.is_finite()));
-            states += 1;
-            if ipm.last_path() != SolvePath::InteriorPoint {
-                continue;
-            }
-            assert!(matches!(
-                ipm.last_fast_outcome(),
-                Some(FastOutcome::InteriorPoint { .. })
-            ));
-            assert_eq!(exact.last_status().as_str(), "solved");
-            assert_eq!(allocs, 0, "an interior-point step allocated at t = {t}");
-            let rel = (u - ue).amax() / (ue - hover).amax().max(1e-3);
-            worst = worst.max(rel);
-            assert!(
-                rel <= 1e-6,
-                "t = {t}: interior point {u:?} vs Clarabel {ue:?} (relative {rel:.2e})"
-            );
-            answered += 1;
+            assert_eq!(exact.last_status().as_str(), "solved", "t = {t}");
+            let du = mpc.qp_move().unwrap() - hover;
+            // the exact solution where a fast tier answered (Clarabel's own steps need none)
+            let ex = (mpc.last_path() != SolvePath::Clarabel)
+                .then(|| {
+                    let qp = exact.qp_data();
+                    solve_on_active_set(&qp, &active_set(&exact.qp_solution(), qp.n_eq)).unwrap()
+                })
+                .filter(|ex| ex.certified(1e-7));
+            let certified = ex.is_some();
+            let du_ref = match ex {
+                Some(ex) => Input::from_column_slice(&ex.z[0..4]),
+                None => ue - hover,
+            };
+            let fast = mpc.fast_path();
+            let rows = fast.state_rows().as_slice();
+            let envelope_row_active = fast.active_set().iter().any(
+                |c| matches!(c, Constraint::Row { row, .. } if rows[*row].kind != RowKind::Vz),
+            ) || fast
+                .relaxed()
+                .iter()
+                .enumerate()
+                .any(|(i, s)| s.is_some() && rows[i % rows.len()].kind != RowKind::Vz);
+            steps.push(Step {
+                path: mpc.last_path(),
+                outcome: mpc.last_fast_outcome(),
+                rel: (du - du_ref).amax() / du_ref.amax().max(1e-3),
+                exact: certified,
+                allocs,
+                envelope_row_active,
+            });
         }
     }
+    steps
+}
+
+/// The active-set tiers hold every row (rotor boxes, vz, the tilt facets, the rates):
+/// on these states, where tilt and rate rows are active, their answers equal Clarabel's
+/// to 1e-6 relative without allocating, and some hold a tilt or rate row.
+#[test]
+fn active_set_answers_with_tilt_and_rate_rows_equal_clarabel() {
+    let steps = replay(MpcSettings {
+        horizon: HORIZON,
+        ..MpcSettings::default()
+    });
+    let (mut answered, mut with_rows, mut tight, mut worst) = (0, 0, 0, 0.0_f64);
+    for s in &steps {
+        if s.path != SolvePath::ActiveSet {
+            continue;
+        }
+        assert!(matches!(s.outcome, Some(FastOutcome::ActiveSet { .. })));
+        assert_eq!(s.allocs, 0, "an active-set step allocated");
+        assert!(
+            s.rel <= 1e-6,
+            "active set vs Clarabel: relative {:.2e}",
+            s.rel
+        );
+        worst = worst.max(s.rel);
+        answered += 1;
+        with_rows += usize::from(s.envelope_row_active);
+        tight += usize::from(s.exact);
+    }
+    let clarabel = steps
+        .iter()
+        .filter(|s| s.path == SolvePath::Clarabel)
+        .count();
     eprintln!(
-        "interior point answered {answered} of {states} hard states, worst relative \
-         difference to Clarabel {worst:.2e}"
+        "active set answered {answered} of {} hard states ({with_rows} with a tilt or rate \
+         row active or relaxed; Clarabel {clarabel}), {tight} compared with the exact \
+         solution, worst relative difference {worst:.2e}",
+        steps.len()
     );
-    counted += ipm.path_counts().interior_point;
-    assert_eq!(counted, answered as u64, "path_counts().interior_point");
-    // the comparison must have been made (a tier that never answers proves nothing)
     assert!(
-        answered >= 3,
-        "the interior point answered {answered} of {states}"
+        tight * 10 >= answered * 9,
+        "only {tight} of {answered} compared exactly"
     );
+    assert!(
+        with_rows >= 10,
+        "only {with_rows} answers held a tilt or rate row"
+    );
+}
+
+/// The interior-point tier (`ipm_max_iter > 0`) on the same states, with the active-set
+/// tiers held to one row (so that the tier is what answers): its answers equal
+/// Clarabel's to 1e-6 relative without allocating.
+#[test]
+fn interior_point_answers_equal_clarabel_and_allocate_nothing() {
+    let mut settings = MpcSettings {
+        horizon: HORIZON,
+        ..MpcSettings::default()
+    };
+    settings.fast.ipm_max_iter = 60;
+    settings.fast.max_active = 1;
+    settings.fast.max_cold_active = 1;
+    settings.fast.admm_max_iter = 0;
+    let steps = replay(settings);
+    let (mut answered, mut worst) = (0, 0.0_f64);
+    for s in &steps {
+        if s.path != SolvePath::InteriorPoint {
+            continue;
+        }
+        assert!(matches!(s.outcome, Some(FastOutcome::InteriorPoint { .. })));
+        assert_eq!(s.allocs, 0, "an interior-point step allocated");
+        assert!(
+            s.rel <= 1e-6,
+            "interior point vs Clarabel: relative {:.2e}",
+            s.rel
+        );
+        worst = worst.max(s.rel);
+        answered += 1;
+    }
+    eprintln!(
+        "interior point answered {answered} of {} hard states, worst relative \
+         difference to the exact solution (else Clarabel) {worst:.2e}",
+        steps.len()
+    );
+    // the comparison must have been made (a tier that never answers proves nothing)
+    assert!(answered >= 3, "the interior point answered {answered}");
 }

@@ -597,7 +597,6 @@ impl PyMpc {
                         DeclineReason::NoCertificate => "no_certificate",
                         DeclineReason::Degenerate => "degenerate",
                         DeclineReason::NonFinite => "non_finite",
-                        DeclineReason::UnsupportedRow => "unsupported_row",
                         DeclineReason::Deadline => "deadline",
                         DeclineReason::WorkBudget => "work_budget",
                     },

@@ -437,23 +437,41 @@ impl Mpc {
                 [up, lo].into_iter().flatten()
             })
         });
-        let sigma_min = ACTIVE_SLACK * self.settings.soft_penalty;
-        let vz_rows = (1..=l.horizon).flat_map(move |k| {
-            let (r, relaxed) = if !l.has_vz() {
-                (usize::MAX, true)
-            } else if l.soft() {
-                (l.state_row(k, 0), xv[l.sigma(k)] > sigma_min)
-            } else {
-                (l.state_row(k, 0), false)
-            };
-            let up = (!relaxed && active_row(r)).then_some(Constraint::Vz { k, upper: true });
-            let lo = (!relaxed && active_row(r + 1)).then_some(Constraint::Vz { k, upper: false });
-            [up, lo].into_iter().flatten()
+        // per state row: its index among the soft rows (for its slack variable)
+        let rows = l.rows;
+        let soft_index =
+            move |j: usize| rows.as_slice()[..j].iter().filter(|r| r.is_soft()).count();
+        let is_relaxed = move |k: usize, j: usize| {
+            rows.as_slice()[j]
+                .rho
+                .is_some_and(|rho| xv[l.slack(k, soft_index(j))] > ACTIVE_SLACK * rho)
+        };
+        let state_rows = (1..=l.horizon).flat_map(move |k| {
+            (0..rows.len()).flat_map(move |j| {
+                let r = l.state_row(k, j);
+                let held = !is_relaxed(k, j);
+                let up = (held && active_row(r)).then_some(Constraint::Row {
+                    k,
+                    row: j,
+                    upper: true,
+                });
+                let lo = (held && active_row(r + 1)).then_some(Constraint::Row {
+                    k,
+                    row: j,
+                    upper: false,
+                });
+                [up, lo].into_iter().flatten()
+            })
         });
-        let relaxed = (1..=l.horizon)
-            .filter(move |&k| l.soft() && xv[l.sigma(k)] > sigma_min)
-            .map(move |k| (k, xv[l.x(k) + 5] > 0.0));
-        self.fast.set_active_set(rotors.chain(vz_rows), relaxed);
+        let relaxed = (1..=l.horizon).flat_map(move |k| {
+            (0..rows.len())
+                .filter(move |&j| is_relaxed(k, j))
+                .map(move |j| {
+                    let x = State::from_column_slice(&xv[l.x(k)..l.x(k) + NX]);
+                    (k, j, rows.as_slice()[j].value(&x) > 0.0)
+                })
+        });
+        self.fast.set_active_set(rotors.chain(state_rows), relaxed);
     }
 
     /// Hold the external force `f` (N, inertial frame) over the horizon of the following
@@ -485,6 +503,11 @@ impl Mpc {
     /// Which solver answered each step since construction or reset.
     pub fn path_counts(&self) -> PathCounts {
         self.paths
+    }
+
+    /// The certified fast path (read only): its last plan, active set and multipliers.
+    pub fn fast_path(&self) -> &FastMpc {
+        &self.fast
     }
 
     /// Which solver answered the last step.
@@ -781,8 +804,10 @@ impl Controller for Mpc {
         }
         self.last_cmd = self.lqr.design().u_hover;
         self.envelope = EnvelopeState::NotRun;
-        self.fast
-            .set_active_set(core::iter::empty(), core::iter::empty());
+        self.fast.set_active_set(
+            core::iter::empty(),
+            core::iter::empty::<(usize, usize, bool)>(),
+        );
     }
 
     fn fallback_count(&self) -> u64 {

@@ -6,12 +6,13 @@ use super::*;
 
 impl FastMpc {
     /// Replace the warm-start guess (for example with the QP solver's active set after the
-    /// fast path declined). Soft vz bounds with positive slack go in `relaxed_steps`.
-    /// Entries beyond capacity or out of range are ignored.
+    /// fast path declined). Soft state rows with positive slack go in `relaxed_rows` as
+    /// `(k, row, upper)`. Entries beyond capacity, out of range, or relaxing a hard row
+    /// are ignored.
     pub fn set_active_set(
         &mut self,
         active: impl IntoIterator<Item = Constraint>,
-        relaxed_steps: impl IntoIterator<Item = (usize, bool)>,
+        relaxed_rows: impl IntoIterator<Item = (usize, usize, bool)>,
     ) {
         self.active.clear();
         for c in active {
@@ -20,9 +21,10 @@ impl FastMpc {
             }
         }
         self.relaxed.iter_mut().for_each(|r| *r = Side::None);
-        for (k, upper) in relaxed_steps {
-            if (1..=self.horizon).contains(&k) {
-                self.relaxed[k] = Side::of(upper);
+        let nr = self.nr();
+        for (k, row, upper) in relaxed_rows {
+            if (1..=self.horizon).contains(&k) && row < nr && self.rows.as_slice()[row].is_soft() {
+                self.relaxed[k * nr + row] = Side::of(upper);
             }
         }
     }
@@ -30,9 +32,7 @@ impl FastMpc {
     pub(super) fn valid(&self, c: &Constraint) -> bool {
         match *c {
             Constraint::Rotor { k, i, .. } => k < self.horizon && i < NU,
-            Constraint::Vz { k, .. } => {
-                (1..=self.horizon).contains(&k) && !matches!(self.vz, VzBound::None)
-            }
+            Constraint::Row { k, row, .. } => (1..=self.horizon).contains(&k) && row < self.nr(),
         }
     }
 
@@ -45,18 +45,22 @@ impl FastMpc {
                 Constraint::Rotor { k, i, upper } if k >= 1 => self
                     .next_active
                     .push(Constraint::Rotor { k: k - 1, i, upper }),
-                Constraint::Vz { k, upper } if k >= 2 => {
-                    self.next_active.push(Constraint::Vz { k: k - 1, upper })
+                Constraint::Row { k, row, upper } if k >= 2 => {
+                    self.next_active.push(Constraint::Row {
+                        k: k - 1,
+                        row,
+                        upper,
+                    })
                 }
                 _ => {}
             }
         }
         core::mem::swap(&mut self.active, &mut self.next_active);
-        for k in 1..self.horizon {
-            self.relaxed[k] = self.relaxed[k + 1];
-        }
-        self.relaxed[self.horizon] = Side::None;
-        self.relaxed[0] = Side::None;
+        let nr = self.nr();
+        let n = self.horizon;
+        self.relaxed.copy_within(2 * nr..(n + 1) * nr, nr);
+        self.relaxed[..nr].fill(Side::None);
+        self.relaxed[n * nr..].fill(Side::None);
     }
 
     /// Value of the constrained quantity of `c` in a trajectory, in "<=" orientation:
@@ -76,13 +80,10 @@ impl FastMpc {
                     (-us[k][i], -self.du_lo)
                 }
             }
-            Constraint::Vz { k, upper } => {
-                let vz_max = self.vz_params().map(|v| v.0).unwrap_or(f64::INFINITY);
-                if upper {
-                    (xs[k][VZ], vz_max)
-                } else {
-                    (-xs[k][VZ], vz_max)
-                }
+            Constraint::Row { k, row, upper } => {
+                let r = &self.rows.as_slice()[row];
+                let v = r.value(&xs[k]);
+                (if upper { v } else { -v }, r.bound)
             }
         }
     }
@@ -96,17 +97,19 @@ impl FastMpc {
                 self.s_lin[k][i] += if upper { w } else { -w };
                 k
             }
-            Constraint::Vz { k, upper } => {
-                self.q_lin[k][VZ] += if upper { w } else { -w };
+            Constraint::Row { k, row, upper } => {
+                let c = self.rows.as_slice()[row].c;
+                self.q_lin[k].axpy(if upper { w } else { -w }, &c, 1.0);
                 k
             }
         }
     }
 
-    /// Number of distinct constraint rows up to orientation: `4 N` rotor rows and `N` vz rows.
+    /// Number of distinct constraint rows up to orientation: `4 N` rotor rows and `r N`
+    /// state rows.
     #[inline]
     pub(super) fn n_base(&self) -> usize {
-        5 * self.horizon
+        (NU + self.nr()) * self.horizon
     }
 
     /// Index of the row of `c` among the base rows (upper orientation) and its sign.
@@ -114,9 +117,10 @@ impl FastMpc {
     pub(super) fn base_row(&self, c: &Constraint) -> (usize, f64) {
         match *c {
             Constraint::Rotor { k, i, upper } => (NU * k + i, if upper { 1.0 } else { -1.0 }),
-            Constraint::Vz { k, upper } => {
-                (NU * self.horizon + k - 1, if upper { 1.0 } else { -1.0 })
-            }
+            Constraint::Row { k, row, upper } => (
+                NU * self.horizon + (k - 1) * self.nr() + row,
+                if upper { 1.0 } else { -1.0 },
+            ),
         }
     }
 
@@ -152,48 +156,59 @@ impl FastMpc {
                 }
             }
         }
-        if let Some((vz_max, _)) = self.vz_params() {
-            for k in 1..=n {
-                let vz = self.xs[k][VZ];
-                let up = Constraint::Vz { k, upper: true };
-                let lo = Constraint::Vz { k, upper: false };
-                if !self.relaxed[k].is_some() {
-                    let (violated, c, side) = if vz > vz_max + tol && !self.active.contains(&up) {
-                        (vz - vz_max, up, Side::Upper)
-                    } else if vz < -vz_max - tol && !self.active.contains(&lo) {
-                        (-vz_max - vz, lo, Side::Lower)
-                    } else {
-                        (0.0, up, Side::None)
-                    };
-                    if side.is_some() {
-                        worst = worst.max(violated);
-                        if self.dependent[k] == side {
-                            // vz_k is fixed by active rotor bounds and violates its bound. If
-                            // rotors of the last stage before it push the same way, they are
-                            // the wrong guess: free them and make the vz bound active.
-                            // Otherwise no input can meet the bound: with the soft bound its
-                            // penalty is active (relax it); a hard bound stays violated and
-                            // the path declines.
-                            let pushes = side == Side::Upper;
-                            let before = self.active.len();
-                            self.active.retain(|a| {
-                                !matches!(*a, Constraint::Rotor { k: ka, upper, .. }
-                                    if ka + 1 == k && upper == pushes)
-                            });
-                            if self.active.len() < before {
-                                self.relaxed_in_scan = true;
-                                self.dependent[k] = Side::None;
-                                self.push_candidate(c);
-                            } else if matches!(self.vz, VzBound::Soft { .. }) {
-                                self.relaxed[k] = side;
-                                self.relaxed_in_scan = true;
-                            } else {
-                                self.push_candidate(c);
-                            }
-                        } else {
-                            self.push_candidate(c);
-                        }
-                    }
+        let nr = self.nr();
+        for k in 1..=n {
+            for row in 0..nr {
+                let idx = k * nr + row;
+                if self.relaxed[idx].is_some() {
+                    continue;
+                }
+                let r = self.rows.as_slice()[row];
+                let v = r.value(&self.xs[k]);
+                let up = Constraint::Row {
+                    k,
+                    row,
+                    upper: true,
+                };
+                let lo = Constraint::Row {
+                    k,
+                    row,
+                    upper: false,
+                };
+                let (violated, c, side) = if v > r.bound + tol && !self.active.contains(&up) {
+                    (v - r.bound, up, Side::Upper)
+                } else if v < -r.bound - tol && !self.active.contains(&lo) {
+                    (-r.bound - v, lo, Side::Lower)
+                } else {
+                    continue;
+                };
+                worst = worst.max(violated);
+                if self.dependent[idx] != side {
+                    self.push_candidate(c);
+                    continue;
+                }
+                // The row at step k is fixed by active rotor bounds of stage k - 1 and
+                // violates its bound. If some of those rotors push it the same way, they
+                // are the wrong guess: free them and make the row active. Otherwise no
+                // input can meet the bound: a soft row's penalty is active (relax it); a
+                // hard one stays violated and the path declines.
+                let gain = self.row_gain[row];
+                let before = self.active.len();
+                self.active.retain(|a| {
+                    !matches!(*a, Constraint::Rotor { k: ka, i, upper }
+                        if ka + 1 == k
+                            && gain[i] != 0.0
+                            && ((gain[i] > 0.0) == upper) == (side == Side::Upper))
+                });
+                if self.active.len() < before {
+                    self.relaxed_in_scan = true;
+                    self.dependent[idx] = Side::None;
+                    self.push_candidate(c);
+                } else if r.is_soft() {
+                    self.relaxed[idx] = side;
+                    self.relaxed_in_scan = true;
+                } else {
+                    self.push_candidate(c);
                 }
             }
         }
@@ -211,10 +226,7 @@ impl FastMpc {
         budget: &mut StepBudget,
     ) -> FastOutcome {
         self.dependent.iter_mut().for_each(|d| *d = Side::None);
-        let rho = match self.vz {
-            VzBound::Soft { rho, .. } => Some(rho),
-            _ => None,
-        };
+        let nr = self.nr();
         for corr in 0..=max_corrections {
             if let Err(e) = budget.charge(1) {
                 return FastOutcome::Declined(e.into());
@@ -232,15 +244,17 @@ impl FastMpc {
             while j < m {
                 let c = self.active[j];
                 let l = self.lambda[j];
-                let over_rho = match (c, rho) {
-                    (Constraint::Vz { .. }, Some(rho)) => l - rho > tol_d,
-                    _ => false,
+                let over_rho = match c {
+                    Constraint::Row { row, .. } => self.rows.as_slice()[row]
+                        .rho
+                        .is_some_and(|rho| l - rho > tol_d),
+                    Constraint::Rotor { .. } => false,
                 };
                 if l < -tol_d {
                     changed = true;
                 } else if over_rho {
-                    if let Constraint::Vz { k, upper } = c {
-                        self.relaxed[k] = Side::of(upper);
+                    if let Constraint::Row { k, row, upper } = c {
+                        self.relaxed[k * nr + row] = Side::of(upper);
                     }
                     changed = true;
                 } else {
@@ -255,24 +269,24 @@ impl FastMpc {
             let violation = self.collect_violations();
             changed |= self.relaxed_in_scan;
             // (c) relaxed bounds that the plan no longer violates go back to the active set
-            if let Some((vz_max, _)) = self.vz_params() {
-                for k in 1..=self.horizon {
-                    let r = self.relaxed[k];
-                    if r.is_some() && self.xs[k][VZ] * r.sign() < vz_max - self.settings.tol_primal
+            for k in 1..=self.horizon {
+                for row in 0..nr {
+                    let side = self.relaxed[k * nr + row];
+                    let r = &self.rows.as_slice()[row];
+                    if side.is_some()
+                        && r.value(&self.xs[k]) * side.sign() < r.bound - self.settings.tol_primal
                     {
-                        self.relaxed[k] = Side::None;
-                        self.push_candidate(Constraint::Vz {
+                        self.relaxed[k * nr + row] = Side::None;
+                        self.push_candidate(Constraint::Row {
                             k,
-                            upper: r == Side::Upper,
+                            row,
+                            upper: side == Side::Upper,
                         });
                         changed = true;
                     }
                 }
             }
             if !changed && violation <= self.settings.tol_primal {
-                if self.other_rows_violated() {
-                    return FastOutcome::Declined(DeclineReason::UnsupportedRow);
-                }
                 self.last_lambda_min = self.lambda[..m].iter().copied().fold(0.0, f64::min);
                 return FastOutcome::ActiveSet {
                     corrections: corr,
@@ -294,19 +308,8 @@ impl FastMpc {
         FastOutcome::Declined(DeclineReason::NoCertificate)
     }
 
-    /// Whether the current plan violates a state bound other than vz (tilt) by more than
-    /// the primal tolerance: such a plan cannot be certified here.
-    pub(super) fn other_rows_violated(&self) -> bool {
-        let tol = self.settings.tol_primal;
-        self.other_rows.as_slice().iter().any(|r: &StateRow| {
-            self.xs[1..]
-                .iter()
-                .any(|x| r.value(x).abs() > r.bound + tol)
-        })
-    }
-
-    /// Largest violation of the hard constraints (rotor bounds, and vz bounds unless
-    /// relaxed) by the current plan (0 when feasible).
+    /// Largest violation of the constraints held as hard here (rotor bounds, and state
+    /// rows unless relaxed) by the current plan (0 when feasible).
     pub fn max_violation(&self) -> f64 {
         let mut worst: f64 = 0.0;
         for u in self.us.iter() {
@@ -314,10 +317,11 @@ impl FastMpc {
                 worst = worst.max(v - self.du_hi).max(self.du_lo - v);
             }
         }
-        if let Some((vz_max, _)) = self.vz_params() {
-            for k in 1..=self.horizon {
-                if !self.relaxed[k].is_some() {
-                    worst = worst.max(self.xs[k][VZ].abs() - vz_max);
+        let nr = self.nr();
+        for k in 1..=self.horizon {
+            for (row, r) in self.rows.as_slice().iter().enumerate() {
+                if !self.relaxed[k * nr + row].is_some() {
+                    worst = worst.max(r.value(&self.xs[k]).abs() - r.bound);
                 }
             }
         }

@@ -286,8 +286,17 @@ impl Admm {
     }
 
     /// The predicted active set (into `active`, at most `cap` rows, rotor rows first) and
-    /// the soft bounds predicted beyond their limit (into `relaxed`, index `k`).
-    pub(crate) fn guess(&mut self, active: &mut Vec<Constraint>, cap: usize, relaxed: &mut [Side]) {
+    /// the soft vz bounds predicted beyond their limit (into `relaxed`, index
+    /// `k * stride`: the vz bound is state row 0 of `stride` rows; every other entry
+    /// cleared). The predictor holds the rotor and vz rows only; the active-set
+    /// iteration adds the tilt and rate rows the plan needs.
+    pub(crate) fn guess(
+        &mut self,
+        active: &mut Vec<Constraint>,
+        cap: usize,
+        relaxed: &mut [Side],
+        stride: usize,
+    ) {
         let n = self.n;
         self.moved = false;
         active.clear();
@@ -305,15 +314,19 @@ impl Admm {
                 }
             }
         }
-        for (k, r) in relaxed.iter_mut().enumerate().take(n + 1).skip(1) {
+        if !self.vz.is_some() {
+            return;
+        }
+        for k in 1..=n {
             match self.pattern[NU * n + k - 1] {
                 RowClass::AtBound(side) if active.len() < cap => {
-                    active.push(Constraint::Vz {
+                    active.push(Constraint::Row {
                         k,
+                        row: 0,
                         upper: side == Side::Upper,
                     });
                 }
-                RowClass::Beyond(side) => *r = side,
+                RowClass::Beyond(side) => relaxed[k * stride] = side,
                 _ => {}
             }
         }

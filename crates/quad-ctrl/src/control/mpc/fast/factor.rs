@@ -12,7 +12,7 @@ impl FastMpc {
         budget: &StepBudget,
     ) -> Result<(), DeclineReason> {
         // rotor rows first: they are mutually independent, so a dependent row found by the
-        // factorization below is always a vz row
+        // factorization below is always a state row
         let mut w = 0;
         for r in 0..self.active.len() {
             if matches!(self.active[r], Constraint::Rotor { .. }) {
@@ -57,8 +57,8 @@ impl FastMpc {
                 }
             }
         }
-        // Symmetrize, then factor. A row that depends linearly on earlier ones (a vz bound
-        // fixed by rotor bounds that are already active) has a zero pivot: drop it from the
+        // Symmetrize, then factor. A row that depends linearly on earlier ones (a state
+        // bound fixed by rotor bounds that are already active) has a zero pivot: drop it from the
         // active set (it holds with the others, or the KKT check adds it back) and refactor.
         for i in 0..m {
             for j in 0..i {
@@ -67,7 +67,7 @@ impl FastMpc {
                 self.schur[j * m + i] = s;
             }
         }
-        // One factorization that skips dependent rows (zero pivot): a vz bound fixed by
+        // One factorization that skips dependent rows (zero pivot): a state bound fixed by
         // active rotor bounds is dropped and remembered; if the plan then violates it,
         // the soft bound is relaxed (its penalty is active) rather than added back (see
         // `collect_violations`).
@@ -90,8 +90,9 @@ impl FastMpc {
                 self.active[w] = self.active[j];
                 self.lambda[w] = self.lambda[j];
                 w += 1;
-            } else if let Constraint::Vz { k, upper } = self.active[j] {
-                self.dependent[k] = Side::of(upper);
+            } else if let Constraint::Row { k, row, upper } = self.active[j] {
+                let nr = self.nr();
+                self.dependent[k * nr + row] = Side::of(upper);
             }
         }
         self.active.truncate(w);

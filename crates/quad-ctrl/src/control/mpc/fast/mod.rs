@@ -30,7 +30,9 @@
 //!    `C H^{-1} C'` is one sensitivity pass), and check KKT: primal feasibility of every
 //!    inactive constraint, multipliers `>= 0` (and `<= rho` for a soft bound; a soft bound
 //!    whose multiplier would exceed `rho` is *relaxed*: it leaves the active set and adds the
-//!    linear penalty `+-rho` on `vz_k`, valid while `vz_k` stays beyond the bound).
+//!    linear penalty `+-rho c` on `x_k`, valid while `c' x_k` stays beyond the bound).
+//!    Every row of the QP is held this way: the rotor boxes and each state row
+//!    `|c' x_k| <= b` (vz, the tilt octagon's facets, the rate bounds).
 //!    A bounded number of corrections is allowed; then the path declines.
 //! 3. When it declines, the caller solves with Clarabel and hands its active set back
 //!    through [`FastMpc::set_active_set`] for the next step.
@@ -47,7 +49,7 @@ mod riccati;
 pub use budget::{Exhausted, StepBudget};
 
 pub use super::settings::VzBound;
-use super::settings::{RowKind, StateRow, StateRows};
+use super::settings::{RowKind, StateRows, MAX_STATE_ROWS};
 use crate::control::lqr::LqrDesign;
 use crate::error::CtrlError;
 use admm::Admm;
@@ -103,11 +105,12 @@ const VZ: usize = 5;
 /// Active-set corrections allowed from an ADMM guess before ADMM resumes.
 const ADMM_CORRECTIONS: usize = 2;
 
-/// Largest horizon for which the Schur-complement table ([`FastMpc`]'s `schur_table`,
-/// `C H^-1 C'` over every pair of constraint rows) is precomputed at setup
-/// (`(5 N)^2` entries: 8 MB at N = 200, 20 MB at the limit). Longer horizons compute
+/// Largest Schur-complement table ([`FastMpc`]'s `schur_table`, `C H^-1 C'` over every
+/// pair of constraint rows, `((4 + r) N)^2` entries for `r` state rows) precomputed at
+/// setup: 6e6 entries (48 MB; with the default rows, vz, four tilt facets and three
+/// rates, up to N = 204: 46 MB at N = 200, 2.9 MB at N = 50). Larger problems compute
 /// the needed entries on every constrained step instead.
-pub const SCHUR_TABLE_MAX_HORIZON: usize = 320;
+pub const SCHUR_TABLE_MAX_ENTRIES: usize = 6_000_000;
 
 /// One inequality of the QP held as an equality in the active set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -121,10 +124,14 @@ pub enum Constraint {
         /// Upper (`true`) or lower bound.
         upper: bool,
     },
-    /// Vertical-speed bound at predicted step `k` (`1..=N`), `+vz_max` (`true`) or `-vz_max`.
-    Vz {
+    /// State row `row` of the QP ([`StateRows`] order: the vz bound first when there is
+    /// one, then the tilt facets and the rate bounds), `|c' x_k| <= b`, at predicted step
+    /// `k` (`1..=N`), at `+b` (`true`) or `-b`.
+    Row {
         /// Predicted step.
         k: usize,
+        /// Index of the row in the QP's state rows.
+        row: usize,
         /// Upper (`true`) or lower bound.
         upper: bool,
     },
@@ -140,7 +147,8 @@ pub struct FastSettings {
     /// Largest first guess tried without a warm start (the constraints violated by the
     /// unconstrained plan); larger cold problems go to the QP solver. Default 32.
     pub max_cold_active: usize,
-    /// Primal feasibility tolerance on inactive constraints (N for rotors, m/s for vz).
+    /// Primal feasibility tolerance on inactive constraints (N for rotors, the row's unit
+    /// for state rows: m/s, rad, rad/s).
     /// Default 1e-9.
     pub tol_primal: f64,
     /// Iteration limit of the ADMM active-set predictor (`fastpath/admm.rs`) used when there is no
@@ -223,9 +231,6 @@ pub enum DeclineReason {
     Degenerate,
     /// Non-finite data.
     NonFinite,
-    /// A state bound this path does not hold as an active constraint (a tilt row) is
-    /// violated by its plan.
-    UnsupportedRow,
     /// The step's deadline passed ([`StepBudget`]).
     Deadline,
     /// The step's work budget ran out ([`StepBudget`]).
@@ -256,9 +261,11 @@ pub struct FastMpc {
     p_term: MatA,
     du_lo: f64,
     du_hi: f64,
-    vz: VzBound,
-    /// The state bounds other than vz (tilt): checked on every plan, never active here.
-    other_rows: StateRows,
+    /// Every state row of the QP (vz first when there is one): each can be active.
+    rows: StateRows,
+    /// `c_r' B e_i` per state row `r` and rotor `i`: how rotor `i` of stage `k - 1` moves
+    /// row `r` at step `k`.
+    row_gain: [[f64; NU]; MAX_STATE_ROWS],
     settings: FastSettings,
     /// Constant drift `c` of the prediction, `x_{k+1} = A x_k + B du_k + c` (the
     /// offset-free MPC's estimated force, mapped through the dynamics); zero by default.
@@ -274,7 +281,7 @@ pub struct FastMpc {
     us: Vec<Input>,     // du_0..du_{N-1}
     sens_x: Vec<State>, // sensitivity pass states
     sens_u: Vec<Input>, // sensitivity pass inputs
-    relaxed: Vec<Side>, // per predicted step k (index k): which soft vz bound is relaxed
+    relaxed: Vec<Side>, // per predicted step k and state row r (index k * rows + r): relaxed side
     active: Vec<Constraint>,
     next_active: Vec<Constraint>,
     lambda: Vec<f64>,
@@ -283,20 +290,17 @@ pub struct FastMpc {
     keep: Vec<bool>,
     rhs: Vec<f64>,
     overflow: bool,
-    /// Per predicted step `k`: a vz bound dropped as dependent on active rotor bounds.
+    /// Per predicted step `k` and state row `r` (index `k * rows + r`): a state bound
+    /// dropped as dependent on active rotor bounds.
     dependent: Vec<Side>,
     relaxed_in_scan: bool,
     /// The Schur/sensitivity table `C H^-1 C'` over every pair of base constraint rows
-    /// (`(5N)^2` entries), computed at setup; empty above [`SCHUR_TABLE_MAX_HORIZON`].
+    /// (`((4 + r) N)^2` entries), computed at setup; empty above [`SCHUR_TABLE_MAX_ENTRIES`].
     schur_table: Vec<f64>,
     /// Cold-start active-set predictor (`None` when `admm_max_iter == 0`).
     admm: Option<Admm>,
     /// The interior-point tier (`None` when `ipm_max_iter == 0`).
     ipm: Option<Box<Ipm>>,
-    /// The last answer came from the interior point with a tilt or rate row active
-    /// beyond the first stage: the next step goes to it directly (the active-set tiers
-    /// cannot hold those rows).
-    prefer_ipm: bool,
     // last result
     last_lambda_min: f64,
 }
@@ -318,10 +322,12 @@ impl FastMpc {
         settings: FastSettings,
     ) -> Result<Self, CtrlError> {
         let vz = rows.vz_bound();
-        let mut other_rows = StateRows::default();
-        for r in rows.as_slice() {
-            if r.kind != RowKind::Vz {
-                other_rows.push(*r);
+        if let Some(pos) = rows.as_slice().iter().position(|r| r.kind == RowKind::Vz) {
+            if pos != 0 {
+                return Err(CtrlError::InvalidSetting {
+                    name: "state rows",
+                    reason: "the vz row must come first",
+                });
             }
         }
         if horizon == 0 {
@@ -401,6 +407,13 @@ impl FastMpc {
             ))
         });
         let m = settings.max_active;
+        let nr = rows.len();
+        let mut row_gain = [[0.0; NU]; MAX_STATE_ROWS];
+        for (g, r) in row_gain.iter_mut().zip(rows.as_slice()) {
+            for (i, gi) in g.iter_mut().enumerate() {
+                *gi = r.c.dot(&b.column(i));
+            }
+        }
         let mut fp = Self {
             horizon: n,
             a: *a,
@@ -414,8 +427,8 @@ impl FastMpc {
             p_term: *p_term,
             du_lo,
             du_hi,
-            vz,
-            other_rows,
+            rows: *rows,
+            row_gain,
             settings,
             drift: State::zeros(),
             refs: vec![State::zeros(); n],
@@ -428,7 +441,7 @@ impl FastMpc {
             us: vec![Input::zeros(); n],
             sens_x: vec![State::zeros(); n + 1],
             sens_u: vec![Input::zeros(); n],
-            relaxed: vec![Side::None; n + 1],
+            relaxed: vec![Side::None; (n + 1) * nr],
             active: Vec::with_capacity(m),
             next_active: Vec::with_capacity(m),
             lambda: vec![0.0; m],
@@ -437,15 +450,14 @@ impl FastMpc {
             keep: vec![true; m],
             rhs: vec![0.0; m],
             overflow: false,
-            dependent: vec![Side::None; n + 1],
+            dependent: vec![Side::None; (n + 1) * nr],
             relaxed_in_scan: false,
             schur_table: Vec::new(),
             admm,
             ipm,
-            prefer_ipm: false,
             last_lambda_min: 0.0,
         };
-        if n <= SCHUR_TABLE_MAX_HORIZON {
+        if fp.n_base().saturating_mul(fp.n_base()) <= SCHUR_TABLE_MAX_ENTRIES {
             fp.build_schur_table();
         }
         Ok(fp)
@@ -498,9 +510,15 @@ impl FastMpc {
         &self.lambda[..self.active.len()]
     }
 
-    /// Relaxed soft bounds per predicted step (index `k`).
+    /// Relaxed soft bounds per predicted step `k` and state row `r`, at index
+    /// `k * rows + r` (`rows`: the number of state rows, [`FastMpc::state_rows`]).
     pub fn relaxed(&self) -> &[Side] {
         &self.relaxed
+    }
+
+    /// The state rows the path holds (the QP's, vz first when there is one).
+    pub fn state_rows(&self) -> &StateRows {
+        &self.rows
     }
 
     /// Smallest multiplier of the last certified active-set solve (0 when none).
@@ -508,8 +526,10 @@ impl FastMpc {
         self.last_lambda_min
     }
 
-    fn vz_params(&self) -> Option<(f64, Option<f64>)> {
-        self.vz.params()
+    /// Number of state rows.
+    #[inline]
+    fn nr(&self) -> usize {
+        self.rows.len()
     }
 
     /// Solve the QP for the current state `x0` and the references in [`FastMpc::refs_mut`].
@@ -545,10 +565,7 @@ impl FastMpc {
                 DeclineReason::Deadline | DeclineReason::WorkBudget | DeclineReason::NonFinite,
             ) => out,
             FastOutcome::Declined(_) if self.ipm.is_some() => self.interior_point(x0, budget),
-            _ => {
-                self.prefer_ipm = false;
-                out
-            }
+            _ => out,
         }
     }
 
@@ -556,16 +573,10 @@ impl FastMpc {
     /// ADMM predictor) on the plan of the unconstrained pass just made.
     fn active_set_tiers(&mut self, x0: &State, budget: &mut StepBudget) -> FastOutcome {
         if self.max_violation() <= self.settings.tol_primal {
-            if self.other_rows_violated() {
-                return FastOutcome::Declined(DeclineReason::UnsupportedRow);
-            }
             self.active.clear();
             self.relaxed.iter_mut().for_each(|r| *r = Side::None);
             self.last_lambda_min = 0.0;
             return FastOutcome::Unconstrained;
-        }
-        if self.prefer_ipm && self.ipm.is_some() {
-            return FastOutcome::Declined(DeclineReason::UnsupportedRow);
         }
         // 2. first guess: the shifted previous set, else the violated constraints
         let cold = self.active.is_empty() && self.relaxed.iter().all(|r| !r.is_some());
@@ -621,6 +632,7 @@ impl FastMpc {
                 &mut self.active,
                 self.settings.max_active,
                 &mut self.relaxed,
+                self.rows.len(),
             );
             let corrections = if its < max_iter {
                 self.settings.max_corrections.min(ADMM_CORRECTIONS)
@@ -636,18 +648,12 @@ impl FastMpc {
     }
 }
 
-/// Whether an outcome ends the fast path's tiers: an answer; or out of time or work; or a
-/// certified plan for the rotor and vz rows that violates a tilt or rate row. That plan
-/// is the unique optimum of the QP without those rows (strictly convex in the inputs),
-/// so every further guess would certify the same plan: Clarabel is called at once
-/// instead of after the ADMM iterations and corrections.
+/// Whether an outcome ends the fast path's tiers: an answer; or out of time or work.
 fn is_final(out: &FastOutcome) -> bool {
     matches!(
         out,
         FastOutcome::Unconstrained
             | FastOutcome::ActiveSet { .. }
-            | FastOutcome::Declined(
-                DeclineReason::Deadline | DeclineReason::WorkBudget | DeclineReason::UnsupportedRow
-            )
+            | FastOutcome::Declined(DeclineReason::Deadline | DeclineReason::WorkBudget)
     )
 }

@@ -57,16 +57,16 @@ impl FastMpc {
         self.q_base[n] = -(self.p_term * self.refs[n - 1]);
     }
 
-    /// `q_lin = q_base + relaxed penalties`, `s_lin = 0`.
+    /// `q_lin = q_base + relaxed penalties` (`+-rho c` per relaxed soft row), `s_lin = 0`.
     pub(super) fn reset_terms(&mut self) {
-        let rho = match self.vz {
-            VzBound::Soft { rho, .. } => rho,
-            _ => 0.0,
-        };
+        let nr = self.nr();
         for k in 0..=self.horizon {
             self.q_lin[k] = self.q_base[k];
-            if self.relaxed[k].is_some() {
-                self.q_lin[k][VZ] += rho * self.relaxed[k].sign();
+            for (row, r) in self.rows.as_slice().iter().enumerate() {
+                let side = self.relaxed[k * nr + row];
+                if let (true, Some(rho)) = (side.is_some(), r.rho) {
+                    self.q_lin[k].axpy(rho * side.sign(), &r.c, 1.0);
+                }
             }
         }
         self.s_lin.iter_mut().for_each(|s| *s = Input::zeros());
@@ -86,9 +86,10 @@ impl FastMpc {
     /// Precompute `C H^-1 C'` for every pair of base rows. Because the terminal weight is
     /// the DARE solution, the horizon-N problem equals the infinite-horizon one, and these
     /// entries depend on neither the state, the references nor the time: one table serves
-    /// every step. Cost at setup: `5 N` sensitivity passes.
+    /// every step. Cost at setup: `(4 + r) N` sensitivity passes.
     pub(super) fn build_schur_table(&mut self) {
         let n = self.horizon;
+        let nr = self.nr();
         let nb = self.n_base();
         self.schur_table = vec![0.0; nb * nb];
         for bj in 0..nb {
@@ -99,8 +100,9 @@ impl FastMpc {
                     upper: true,
                 }
             } else {
-                Constraint::Vz {
-                    k: bj - NU * n + 1,
+                Constraint::Row {
+                    k: (bj - NU * n) / nr + 1,
+                    row: (bj - NU * n) % nr,
                     upper: true,
                 }
             };
@@ -111,7 +113,10 @@ impl FastMpc {
                 }
             }
             for k in 1..=n {
-                self.schur_table[(NU * n + k - 1) * nb + bj] = -self.sens_x[k][VZ];
+                for (row, r) in self.rows.as_slice().iter().enumerate() {
+                    self.schur_table[(NU * n + (k - 1) * nr + row) * nb + bj] =
+                        -r.value(&self.sens_x[k]);
+                }
             }
         }
         // exact symmetry (the passes agree to rounding)

@@ -5,8 +5,8 @@ use super::*;
 
 impl FastMpc {
     /// The interior-point tier on the current step's data (the linear terms `q_base`, the
-    /// drift, `x0`): on convergence its plan is the step's answer and its active rotor
-    /// and vz rows (and relaxed soft vz bounds) are the next step's guess.
+    /// drift, `x0`): on convergence its plan is the step's answer and its active rows
+    /// (and relaxed soft rows) are the next step's guess.
     pub(in super::super) fn interior_point(
         &mut self,
         x0: &State,
@@ -18,34 +18,23 @@ impl FastMpc {
         match ipm.solve(x0, &self.q_base, &self.drift, &mut self.xs, budget) {
             Ok(_) => {}
             Err(IpmFail::Budget(e)) => return FastOutcome::Declined(e.into()),
-            Err(IpmFail::Iterations) => {
-                self.prefer_ipm = false;
-                return FastOutcome::Declined(DeclineReason::NoCertificate);
-            }
-            Err(IpmFail::Numerical) => {
-                self.prefer_ipm = false;
-                return FastOutcome::Declined(DeclineReason::Degenerate);
-            }
+            Err(IpmFail::Iterations) => return FastOutcome::Declined(DeclineReason::NoCertificate),
+            Err(IpmFail::Numerical) => return FastOutcome::Declined(DeclineReason::Degenerate),
         }
         let n = self.horizon;
         self.us.copy_from_slice(ipm.inputs());
         // hard state rows on the rolled-out plan (the soft ones are penalties)
         let tol = self.settings.tol_primal;
-        let vz_rows = usize::from(self.vz.is_some());
-        let hard_vz = matches!(self.vz, VzBound::Hard { .. });
-        let hard_ok = self.other_rows.as_slice().iter().all(|r| {
+        let hard_ok = self.rows.as_slice().iter().all(|r| {
             r.is_soft()
                 || self.xs[1..]
                     .iter()
                     .all(|x| r.value(x).abs() <= r.bound + tol)
-        }) && self.vz_params().is_none_or(|(vz_max, _)| {
-            !hard_vz || self.xs[1..].iter().all(|x| x[VZ].abs() <= vz_max + tol)
         });
         if !hard_ok {
-            self.prefer_ipm = false;
             return FastOutcome::Declined(DeclineReason::NoCertificate);
         }
-        // the next step's guess
+        // the next step's guess: every active row, every relaxed soft row
         let ipm = self.ipm.as_ref().expect("checked above");
         self.active.clear();
         self.relaxed.iter_mut().for_each(|r| *r = Side::None);
@@ -61,26 +50,22 @@ impl FastMpc {
             }
         }
         let relaxed_floor = 1e-7;
-        let mut prefer = false;
+        let nr = self.rows.len();
         for k in 1..=n {
             for j in 0..ipm.state_rows() {
                 let side = ipm.state_row_active(k, j);
                 let relaxed = ipm.slack(k, j) > relaxed_floor;
                 active += usize::from(side.is_some() || relaxed);
-                if j < vz_rows {
-                    if relaxed {
-                        self.relaxed[k] = Side::of(self.xs[k][VZ] > 0.0);
-                    } else if let Some(upper) = side {
-                        if self.active.len() < self.settings.max_active {
-                            self.active.push(Constraint::Vz { k, upper });
-                        }
+                if relaxed {
+                    let v = self.rows.as_slice()[j].value(&self.xs[k]);
+                    self.relaxed[k * nr + j] = Side::of(v > 0.0);
+                } else if let Some(upper) = side {
+                    if self.active.len() < self.settings.max_active {
+                        self.active.push(Constraint::Row { k, row: j, upper });
                     }
-                } else if k >= 2 && (side.is_some() || relaxed) {
-                    prefer = true;
                 }
             }
         }
-        self.prefer_ipm = prefer;
         self.last_lambda_min = 0.0;
         FastOutcome::InteriorPoint {
             iterations: ipm.iterations(),
