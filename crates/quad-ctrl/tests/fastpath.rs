@@ -54,13 +54,27 @@ fn reference_solve(
     refs: &[State],
     vz: VzBound,
 ) -> (DVector<f64>, bool) {
+    reference_solve_rows(s, n, x0, refs, &StateRows::from_vz(vz))
+}
+
+/// [`reference_solve`] with any state rows `|c' x_k| <= b` (hard, or soft with one slack
+/// per row and step, cost `rho` per unit), each written here from its `c`.
+fn reference_solve_rows(
+    s: &Setup,
+    n: usize,
+    x0: &State,
+    refs: &[State],
+    state_rows: &StateRows,
+) -> (DVector<f64>, bool) {
     let nu = 4 * n;
-    let (vz_max, rho, soft) = match vz {
-        VzBound::None => (f64::INFINITY, 0.0, false),
-        VzBound::Hard { vz_max } => (vz_max, 0.0, false),
-        VzBound::Soft { vz_max, rho } => (vz_max, rho, true),
+    let srows = state_rows.as_slice();
+    // slack index per (row, step) for the soft rows
+    let soft_rows: Vec<usize> = (0..srows.len()).filter(|&j| srows[j].is_soft()).collect();
+    let ns = soft_rows.len() * n;
+    let slack = |j: usize, k: usize| {
+        let sj = soft_rows.iter().position(|&r| r == j).unwrap();
+        nu + sj * n + k - 1
     };
-    let ns = if soft { n } else { 0 };
     let nz = nu + ns;
     // x_k = Phi_k x0 + Gamma_k du, k = 1..N
     let a = DMatrix::from_column_slice(12, 12, s.a.as_slice());
@@ -98,8 +112,10 @@ fn reference_solve(
         let mut fv = f.rows_mut(0, nu);
         fv += &fk;
     }
-    for i in 0..ns {
-        f[nu + i] = rho;
+    for (sj, &j) in soft_rows.iter().enumerate() {
+        for k in 1..=n {
+            f[nu + sj * n + k - 1] = srows[j].rho.unwrap();
+        }
     }
     // constraints G z <= hvec
     let mut rows: Vec<DVector<f64>> = Vec::new();
@@ -112,22 +128,23 @@ fn reference_solve(
         rows.push(-e);
         rhs.push(-s.du_lo);
     }
-    if vz_max.is_finite() {
+    for (j, row) in srows.iter().enumerate() {
+        let c = DVector::from_column_slice(row.c.as_slice());
         for k in 1..=n {
-            let g = gam[k - 1].row(5).transpose();
-            let free = (&phi[k - 1] * &x0d)[5];
+            let g = gam[k - 1].transpose() * &c;
+            let free = c.dot(&(&phi[k - 1] * &x0d));
             for sign in [1.0, -1.0] {
                 let mut e = DVector::zeros(nz);
                 e.rows_mut(0, nu).copy_from(&(&g * sign));
-                if soft {
-                    e[nu + k - 1] = -1.0;
+                if row.is_soft() {
+                    e[slack(j, k)] = -1.0;
                 }
                 rows.push(e);
-                rhs.push(vz_max - sign * free);
+                rhs.push(row.bound - sign * free);
             }
-            if soft {
+            if row.is_soft() {
                 let mut e = DVector::zeros(nz);
-                e[nu + k - 1] = -1.0;
+                e[slack(j, k)] = -1.0;
                 rows.push(e);
                 rhs.push(0.0);
             }
@@ -227,7 +244,7 @@ fn reference_solve(
 }
 
 /// The QP objective of an input plan (exact penalty form), by rollout.
-fn objective(s: &Setup, x0: &State, refs: &[State], vz: VzBound, plan: &DVector<f64>) -> f64 {
+fn objective(s: &Setup, x0: &State, refs: &[State], rows: &StateRows, plan: &DVector<f64>) -> f64 {
     let n = refs.len();
     let mut x = *x0;
     let mut j = 0.0;
@@ -241,8 +258,10 @@ fn objective(s: &Setup, x0: &State, refs: &[State], vz: VzBound, plan: &DVector<
         } else {
             0.5 * (e.transpose() * s.p * e)[0]
         };
-        if let VzBound::Soft { vz_max, rho } = vz {
-            j += rho * (x[5].abs() - vz_max).max(0.0);
+        for r in rows.as_slice() {
+            if let Some(rho) = r.rho {
+                j += rho * (r.value(&x).abs() - r.bound).max(0.0);
+            }
         }
     }
     j
@@ -284,6 +303,17 @@ fn check(
     refs: &[State],
     vz: VzBound,
 ) -> Option<FastOutcome> {
+    check_rows(s, fp, x0, refs, &StateRows::from_vz(vz))
+}
+
+/// [`check`] with any state rows (those of `fp`).
+fn check_rows(
+    s: &Setup,
+    fp: &mut FastMpc,
+    x0: &State,
+    refs: &[State],
+    rows: &StateRows,
+) -> Option<FastOutcome> {
     let n = refs.len();
     fp.refs_mut().copy_from_slice(refs);
     let out = fp.solve(x0);
@@ -291,7 +321,7 @@ fn check(
         eprintln!("declined: {out:?}");
         return None;
     }
-    let (reference, polished) = reference_solve(s, n, x0, refs, vz);
+    let (reference, polished) = reference_solve_rows(s, n, x0, refs, rows);
     let mut plan = DVector::zeros(4 * n);
     for (k, u) in fp.inputs().iter().enumerate() {
         plan.rows_mut(4 * k, 4).copy_from(u);
@@ -305,8 +335,8 @@ fn check(
         );
     } else {
         // no exact reference could be certified: Clarabel's plan alone, at its accuracy
-        let jf = objective(s, x0, refs, vz, &plan);
-        let jr = objective(s, x0, refs, vz, &reference);
+        let jf = objective(s, x0, refs, rows, &plan);
+        let jr = objective(s, x0, refs, rows, &reference);
         eprintln!("unpolished reference: objective fast {jf:.12e} reference {jr:.12e}");
         assert!(
             jf <= jr + 1e-9 * jr.abs(),
@@ -415,6 +445,20 @@ fn aggressive_starts_match_reference_or_decline() {
 
 /// Active set of a reference plan: rotors at a bound, vz at +-1.5 or beyond (relaxed).
 fn hand_over(s: &Setup, fp: &mut FastMpc, x0: &State, plan: &DVector<f64>, n: usize) {
+    let rows = *fp.state_rows();
+    hand_over_rows(s, fp, x0, plan, n, &rows);
+}
+
+/// Active set of a reference plan: rotors at a bound, state rows at their bound, soft
+/// rows beyond it (relaxed).
+fn hand_over_rows(
+    s: &Setup,
+    fp: &mut FastMpc,
+    x0: &State,
+    plan: &DVector<f64>,
+    n: usize,
+    rows: &StateRows,
+) {
     use quad_ctrl::control::mpc::fast::Constraint;
     let mut active = Vec::new();
     let mut relaxed = Vec::new();
@@ -429,15 +473,17 @@ fn hand_over(s: &Setup, fp: &mut FastMpc, x0: &State, plan: &DVector<f64>, n: us
             }
         }
         x = s.a * x + s.b * u;
-        let vz = x[5];
-        if (vz.abs() - 1.5).abs() < 1e-7 {
-            active.push(Constraint::Row {
-                k: k + 1,
-                row: 0,
-                upper: vz > 0.0,
-            });
-        } else if vz.abs() > 1.5 {
-            relaxed.push((k + 1, 0, vz > 0.0));
+        for (j, r) in rows.as_slice().iter().enumerate() {
+            let v = r.value(&x);
+            if (v.abs() - r.bound).abs() < 1e-7 {
+                active.push(Constraint::Row {
+                    k: k + 1,
+                    row: j,
+                    upper: v > 0.0,
+                });
+            } else if v.abs() > r.bound {
+                relaxed.push((k + 1, j, v > 0.0));
+            }
         }
     }
     fp.set_active_set(active, relaxed);
@@ -522,6 +568,90 @@ proptest! {
         let refs = figure8_refs(t, 15);
         let _ = check(&s, &mut fp, &x0, &refs, vz);
     }
+}
+
+/// The MPC's default state rows (soft vz, the tilt octagon, the rate bounds; or, without
+/// the report's vz bound, the envelope's vz bound) on tilted, spinning, displaced starts:
+/// the active-set tiers hold the tilt and rate rows, and every answer matches the dense
+/// reference built here from each row's `c`. Six warm-started steps per start (the
+/// reference's active set handed over when the fast path declines, as the MPC hands over
+/// Clarabel's); some answers must hold such a row.
+#[test]
+fn tilt_and_rate_rows_match_reference_on_tilted_spinning_starts() {
+    use quad_ctrl::control::mpc::fast::Constraint;
+    use quad_ctrl::control::mpc::{MpcSettings, RowKind};
+    use rand::{Rng, SeedableRng};
+    let s = setup();
+    let n = 20;
+    let (mut answered, mut with_rows, mut cases) = (0, 0, 0);
+    for state_constraints in [true, false] {
+        let rows = MpcSettings {
+            state_constraints,
+            ..MpcSettings::default()
+        }
+        .state_rows();
+        assert!(rows.len() >= 7);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..8 {
+            let mut fp = FastMpc::new(
+                &s.design,
+                &s.q,
+                &s.r,
+                n,
+                s.du_lo,
+                s.du_hi,
+                &rows,
+                FastSettings::default(),
+            )
+            .unwrap();
+            let t = rng.random_range(0.0..40.0);
+            let r0 = Figure8::default().sample(t);
+            let mut x0 = State::zeros();
+            for i in 0..3 {
+                x0[i] = r0.pos[i] + rng.random_range(-3.0..3.0);
+                x0[3 + i] = r0.vel[i] + rng.random_range(-2.0..2.0);
+            }
+            x0[6] = rng.random_range(-0.9..0.9);
+            x0[7] = rng.random_range(-0.9..0.9);
+            x0[8] = rng.random_range(-1.0..1.0);
+            for i in 9..12 {
+                x0[i] = rng.random_range(-4.0..4.0);
+            }
+            // six steps of a warm-started sequence, as in the MPC: when the fast path
+            // declines, the reference's move is applied and its active set handed over
+            let mut x = x0;
+            for step in 0..6 {
+                let tk = t + 0.02 * step as f64;
+                let refs = figure8_refs(tk, n);
+                if check_rows(&s, &mut fp, &x, &refs, &rows).is_some() {
+                    answered += 1;
+                    let r = rows.as_slice();
+                    let held = fp.active_set().iter().any(
+                        |c| matches!(c, Constraint::Row { row, .. } if r[*row].kind != RowKind::Vz),
+                    ) || fp
+                        .relaxed()
+                        .iter()
+                        .enumerate()
+                        .any(|(i, side)| side.is_some() && r[i % r.len()].kind != RowKind::Vz);
+                    with_rows += usize::from(held);
+                    x = s.a * x + s.b * fp.inputs()[0];
+                } else {
+                    let (plan, _) = reference_solve_rows(&s, n, &x, &refs, &rows);
+                    hand_over_rows(&s, &mut fp, &x, &plan, n, &rows);
+                    x = s.a * x + s.b * Input::from_column_slice(&plan.as_slice()[..4]);
+                }
+                cases += 1;
+            }
+        }
+    }
+    eprintln!("{answered} of {cases} answered, {with_rows} holding a tilt or rate row");
+    // measured (seeded, deterministic): 21 of 96 answered, 9 holding a tilt or rate row;
+    // the rest decline (the corrections do not settle on these starts) and are counted
+    // as the reference's steps
+    assert!(
+        answered >= 15 && with_rows >= 6,
+        "only {answered} answers, {with_rows} holding a tilt or rate row"
+    );
 }
 
 /// The first step of S1 (at rest, the reference climbing away): about a hundred bounds are
