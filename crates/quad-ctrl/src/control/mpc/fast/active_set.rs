@@ -81,9 +81,8 @@ impl FastMpc {
                 }
             }
             Constraint::Row { k, row, upper } => {
-                let r = &self.rows.as_slice()[row];
-                let v = r.value(&xs[k]);
-                (if upper { v } else { -v }, r.bound)
+                let v = self.sparse[row].value(&xs[k]);
+                (if upper { v } else { -v }, self.rows.as_slice()[row].bound)
             }
         }
     }
@@ -98,8 +97,8 @@ impl FastMpc {
                 k
             }
             Constraint::Row { k, row, upper } => {
-                let c = self.rows.as_slice()[row].c;
-                self.q_lin[k].axpy(if upper { w } else { -w }, &c, 1.0);
+                let c = self.sparse[row];
+                c.add_to(&mut self.q_lin[k], if upper { w } else { -w });
                 k
             }
         }
@@ -164,7 +163,7 @@ impl FastMpc {
                     continue;
                 }
                 let r = self.rows.as_slice()[row];
-                let v = r.value(&self.xs[k]);
+                let v = self.sparse[row].value(&self.xs[k]);
                 let up = Constraint::Row {
                     k,
                     row,
@@ -274,7 +273,8 @@ impl FastMpc {
                     let side = self.relaxed[k * nr + row];
                     let r = &self.rows.as_slice()[row];
                     if side.is_some()
-                        && r.value(&self.xs[k]) * side.sign() < r.bound - self.settings.tol_primal
+                        && self.sparse[row].value(&self.xs[k]) * side.sign()
+                            < r.bound - self.settings.tol_primal
                     {
                         self.relaxed[k * nr + row] = Side::None;
                         self.push_candidate(Constraint::Row {
@@ -321,7 +321,7 @@ impl FastMpc {
         for k in 1..=self.horizon {
             for (row, r) in self.rows.as_slice().iter().enumerate() {
                 if !self.relaxed[k * nr + row].is_some() {
-                    worst = worst.max(r.value(&self.xs[k]).abs() - r.bound);
+                    worst = worst.max(self.sparse[row].value(&self.xs[k]).abs() - r.bound);
                 }
             }
         }

@@ -99,6 +99,51 @@ impl Side {
     }
 }
 
+/// A state row's functional `c` by its nonzeros (the rows have one or two), for the
+/// row values and terms computed on every plan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SparseRow {
+    idx: [usize; NX],
+    coef: [f64; NX],
+    len: usize,
+}
+
+impl SparseRow {
+    fn new(c: &State) -> Self {
+        let mut r = Self {
+            idx: [0; NX],
+            coef: [0.0; NX],
+            len: 0,
+        };
+        for (i, &v) in c.iter().enumerate() {
+            if v != 0.0 {
+                r.idx[r.len] = i;
+                r.coef[r.len] = v;
+                r.len += 1;
+            }
+        }
+        r
+    }
+
+    /// `c' x`.
+    #[inline(always)]
+    fn value(&self, x: &State) -> f64 {
+        let mut v = 0.0;
+        for t in 0..self.len {
+            v += self.coef[t] * x[self.idx[t]];
+        }
+        v
+    }
+
+    /// `q += w c`.
+    #[inline(always)]
+    fn add_to(&self, q: &mut State, w: f64) {
+        for t in 0..self.len {
+            q[self.idx[t]] += w * self.coef[t];
+        }
+    }
+}
+
 /// Index of `vz` in the state.
 const VZ: usize = 5;
 
@@ -263,6 +308,8 @@ pub struct FastMpc {
     du_hi: f64,
     /// Every state row of the QP (vz first when there is one): each can be active.
     rows: StateRows,
+    /// The rows' functionals by their nonzeros (same order as `rows`).
+    sparse: [SparseRow; MAX_STATE_ROWS],
     /// `c_r' B e_i` per state row `r` and rotor `i`: how rotor `i` of stage `k - 1` moves
     /// row `r` at step `k`.
     row_gain: [[f64; NU]; MAX_STATE_ROWS],
@@ -414,6 +461,10 @@ impl FastMpc {
                 *gi = r.c.dot(&b.column(i));
             }
         }
+        let mut sparse = [SparseRow::new(&State::zeros()); MAX_STATE_ROWS];
+        for (sr, r) in sparse.iter_mut().zip(rows.as_slice()) {
+            *sr = SparseRow::new(&r.c);
+        }
         let mut fp = Self {
             horizon: n,
             a: *a,
@@ -428,6 +479,7 @@ impl FastMpc {
             du_lo,
             du_hi,
             rows: *rows,
+            sparse,
             row_gain,
             settings,
             drift: State::zeros(),

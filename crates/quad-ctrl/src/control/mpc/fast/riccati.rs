@@ -65,7 +65,7 @@ impl FastMpc {
             for (row, r) in self.rows.as_slice().iter().enumerate() {
                 let side = self.relaxed[k * nr + row];
                 if let (true, Some(rho)) = (side.is_some(), r.rho) {
-                    self.q_lin[k].axpy(rho * side.sign(), &r.c, 1.0);
+                    self.sparse[row].add_to(&mut self.q_lin[k], rho * side.sign());
                 }
             }
         }
