@@ -44,9 +44,16 @@ mod admm;
 mod budget;
 mod factor;
 mod ipm;
+mod outcome;
 mod riccati;
+mod rows;
+mod settings;
 
 pub use budget::{Exhausted, StepBudget};
+pub use outcome::{DeclineReason, FastOutcome};
+use rows::SparseRow;
+pub use rows::{Constraint, Side};
+pub use settings::FastSettings;
 
 pub use super::settings::VzBound;
 use super::settings::{RowKind, StateRows, MAX_STATE_ROWS};
@@ -56,93 +63,6 @@ use admm::Admm;
 use ipm::Ipm;
 use nalgebra::SMatrix;
 use quad_dyn::{Input, MatA, MatB, State, NU, NX};
-
-/// Which side of a two-sided bound `|v| <= b` a row is at, if any: a relaxed soft bound
-/// (its penalty active), a vz bound found dependent on active rotor bounds, or the
-/// ADMM predictor's classification of a row.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Side {
-    /// Neither (inside the bound, not relaxed, not dependent).
-    #[default]
-    None,
-    /// At or beyond the upper bound `+b`.
-    Upper,
-    /// At or beyond the lower bound `-b`.
-    Lower,
-}
-
-impl Side {
-    /// `Upper` for `true`, `Lower` for `false`.
-    #[inline]
-    pub fn of(upper: bool) -> Self {
-        if upper {
-            Self::Upper
-        } else {
-            Self::Lower
-        }
-    }
-
-    /// `+1`, `-1`, or `0` for `None`: the sign of the bound.
-    #[inline]
-    pub fn sign(self) -> f64 {
-        match self {
-            Self::None => 0.0,
-            Self::Upper => 1.0,
-            Self::Lower => -1.0,
-        }
-    }
-
-    /// Whether a side is set.
-    #[inline]
-    pub fn is_some(self) -> bool {
-        self != Self::None
-    }
-}
-
-/// A state row's functional `c` by its nonzeros (the rows have one or two), for the
-/// row values and terms computed on every plan.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct SparseRow {
-    idx: [usize; NX],
-    coef: [f64; NX],
-    len: usize,
-}
-
-impl SparseRow {
-    fn new(c: &State) -> Self {
-        let mut r = Self {
-            idx: [0; NX],
-            coef: [0.0; NX],
-            len: 0,
-        };
-        for (i, &v) in c.iter().enumerate() {
-            if v != 0.0 {
-                r.idx[r.len] = i;
-                r.coef[r.len] = v;
-                r.len += 1;
-            }
-        }
-        r
-    }
-
-    /// `c' x`.
-    #[inline(always)]
-    fn value(&self, x: &State) -> f64 {
-        let mut v = 0.0;
-        for t in 0..self.len {
-            v += self.coef[t] * x[self.idx[t]];
-        }
-        v
-    }
-
-    /// `q += w c`.
-    #[inline(always)]
-    fn add_to(&self, q: &mut State, w: f64) {
-        for t in 0..self.len {
-            q[self.idx[t]] += w * self.coef[t];
-        }
-    }
-}
 
 /// Index of `vz` in the state.
 const VZ: usize = 5;
@@ -156,140 +76,6 @@ const ADMM_CORRECTIONS: usize = 2;
 /// rates, up to N = 204: 46 MB at N = 200, 2.9 MB at N = 50). Larger problems compute
 /// the needed entries on every constrained step instead.
 pub const SCHUR_TABLE_MAX_ENTRIES: usize = 6_000_000;
-
-/// One inequality of the QP held as an equality in the active set.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Constraint {
-    /// Rotor bound on input `i` at stage `k` (`0..N`), at its upper (`true`) or lower bound.
-    Rotor {
-        /// Stage.
-        k: usize,
-        /// Rotor index `0..4`.
-        i: usize,
-        /// Upper (`true`) or lower bound.
-        upper: bool,
-    },
-    /// State row `row` of the QP ([`StateRows`] order: the vz bound first when there is
-    /// one, then the tilt facets and the rate bounds), `|c' x_k| <= b`, at predicted step
-    /// `k` (`1..=N`), at `+b` (`true`) or `-b`.
-    Row {
-        /// Predicted step.
-        k: usize,
-        /// Index of the row in the QP's state rows.
-        row: usize,
-        /// Upper (`true`) or lower bound.
-        upper: bool,
-    },
-}
-
-/// Settings of the fast path.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FastSettings {
-    /// Largest active set handled (rows of the Schur complement). Default 256.
-    pub max_active: usize,
-    /// Active-set corrections allowed after the first guess. Default 8.
-    pub max_corrections: usize,
-    /// Largest first guess tried without a warm start (the constraints violated by the
-    /// unconstrained plan); larger cold problems go to the QP solver. Default 32.
-    pub max_cold_active: usize,
-    /// Primal feasibility tolerance on inactive constraints (N for rotors, the row's unit
-    /// for state rows: m/s, rad, rad/s).
-    /// Default 1e-9.
-    pub tol_primal: f64,
-    /// Iteration limit of the ADMM active-set predictor (`fastpath/admm.rs`) used when there is no
-    /// usable warm start (a large cold guess, or the warm-started iteration declined);
-    /// 0 turns it off. Default 200 (the first step of S1 needs 60; at N = 200 an iteration
-    /// costs about 45 us on the 2-core machine, estimated from the cold starts in
-    /// `docs/fastpath.md`, so the limit is about 9 ms).
-    pub admm_max_iter: usize,
-    /// ADMM penalty, relative to the curvature of the cost-to-go in each row
-    /// (`R + B' P B` for the rotors, `P_vz,vz` for vz). Default 10 (measured on the
-    /// first step of S1 at N = 200, docs/fastpath.md).
-    pub admm_sigma: f64,
-    /// Dual feasibility tolerance on multipliers, relative to `max(1, |lambda|_inf)`.
-    /// Default 1e-9.
-    pub tol_dual: f64,
-    /// Iteration limit of the interior-point tier (`fast/ipm/`), which holds every row
-    /// of the QP (rotor, vz, tilt and rate rows) and runs when the active-set tiers
-    /// decline, before Clarabel; 0 (the default) turns it off. Off by default because on
-    /// the recorded hard states it certifies only a few percent of the steps it is given
-    /// (its Newton directions lose their precision before its tolerances are met, and a
-    /// failed attempt adds its iterations to the step; docs/fastpath.md).
-    pub ipm_max_iter: usize,
-    /// Tolerance of the interior-point tier on each row's complementarity relative to
-    /// its multiplier, `t lambda / max(1, lambda)` (the slack of an active row, the
-    /// multiplier of an inactive one). Default 1e-9.
-    pub ipm_tol: f64,
-}
-
-impl Default for FastSettings {
-    fn default() -> Self {
-        Self {
-            max_active: 256,
-            max_corrections: 8,
-            max_cold_active: 32,
-            tol_primal: 1e-9,
-            admm_max_iter: 200,
-            admm_sigma: 10.0,
-            tol_dual: 1e-9,
-            ipm_max_iter: 0,
-            ipm_tol: 1e-9,
-        }
-    }
-}
-
-/// Which path answered, or why the fast path declined.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FastOutcome {
-    /// The unconstrained plan is feasible: certified optimal with zero multipliers.
-    Unconstrained,
-    /// An active set passed the KKT check after `corrections` corrections.
-    ActiveSet {
-        /// Corrections made after the first guess.
-        corrections: usize,
-        /// Size of the final active set.
-        active: usize,
-        /// ADMM iterations that predicted the first guess (0: the guess came from the
-        /// previous step or from the unconstrained plan).
-        admm_iterations: usize,
-    },
-    /// The interior-point tier converged (every row's residuals and complementarity
-    /// within tolerance, module [`ipm`](self) documentation) after `iterations` iterations.
-    InteriorPoint {
-        /// Interior-point iterations.
-        iterations: usize,
-        /// Rows found active at the answer (rotor and state rows).
-        active: usize,
-    },
-    /// The fast path gave up; the caller must solve with the QP solver.
-    Declined(DeclineReason),
-}
-
-/// Why the fast path declined.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DeclineReason {
-    /// More active constraints than [`FastSettings::max_active`].
-    TooManyActive,
-    /// KKT not satisfied within [`FastSettings::max_corrections`] corrections.
-    NoCertificate,
-    /// The Schur complement was not positive definite (dependent active rows).
-    Degenerate,
-    /// Non-finite data.
-    NonFinite,
-    /// The step's deadline passed ([`StepBudget`]).
-    Deadline,
-    /// The step's work budget ran out ([`StepBudget`]).
-    WorkBudget,
-}
-
-impl From<Exhausted> for DeclineReason {
-    fn from(e: Exhausted) -> Self {
-        match e {
-            Exhausted::Deadline => Self::Deadline,
-            Exhausted::Work => Self::WorkBudget,
-        }
-    }
-}
 
 /// Cached Riccati factorization and workspaces for the MPC fast path.
 #[derive(Debug, Clone)]
