@@ -578,8 +578,7 @@ proptest! {
 /// Clarabel's); some answers must hold such a row.
 #[test]
 fn tilt_and_rate_rows_match_reference_on_tilted_spinning_starts() {
-    use quad_ctrl::control::mpc::fast::Constraint;
-    use quad_ctrl::control::mpc::{MpcSettings, RowKind};
+    use quad_ctrl::control::mpc::MpcSettings;
     use rand::{Rng, SeedableRng};
     let s = setup();
     let n = 20;
@@ -625,14 +624,7 @@ fn tilt_and_rate_rows_match_reference_on_tilted_spinning_starts() {
                 let refs = figure8_refs(tk, n);
                 if check_rows(&s, &mut fp, &x, &refs, &rows).is_some() {
                     answered += 1;
-                    let r = rows.as_slice();
-                    let held = fp.active_set().iter().any(
-                        |c| matches!(c, Constraint::Row { row, .. } if r[*row].kind != RowKind::Vz),
-                    ) || fp
-                        .relaxed()
-                        .iter()
-                        .enumerate()
-                        .any(|(i, side)| side.is_some() && r[i % r.len()].kind != RowKind::Vz);
+                    let held = fp.holds_envelope_row();
                     with_rows += usize::from(held);
                     x = s.a * x + s.b * fp.inputs()[0];
                 } else {

@@ -9,8 +9,8 @@
 //! (tol 1e-11) to 1e-6 relative, and the step must allocate nothing (no Clarabel call).
 
 use quad_ctrl::control::mpc::exact::{active_set, solve_on_active_set};
-use quad_ctrl::control::mpc::fast::{Constraint, FastOutcome};
-use quad_ctrl::control::mpc::{Mpc, MpcSettings, RowKind, SolvePath};
+use quad_ctrl::control::mpc::fast::FastOutcome;
+use quad_ctrl::control::mpc::{Mpc, MpcSettings, SolvePath};
 use quad_ctrl::sim::simulate;
 use quad_ctrl::studies::envelope::{starts, EnvelopeSettings, StartKind};
 use quad_ctrl::Controller;
@@ -114,14 +114,7 @@ fn replay(settings: MpcSettings) -> Vec<Step> {
                 None => ue - hover,
             };
             let fast = mpc.fast_path();
-            let rows = fast.state_rows().as_slice();
-            let envelope_row_active = fast.active_set().iter().any(
-                |c| matches!(c, Constraint::Row { row, .. } if rows[*row].kind != RowKind::Vz),
-            ) || fast
-                .relaxed()
-                .iter()
-                .enumerate()
-                .any(|(i, s)| s.is_some() && rows[i % rows.len()].kind != RowKind::Vz);
+            let envelope_row_active = fast.holds_envelope_row();
             steps.push(Step {
                 path: mpc.last_path(),
                 outcome: mpc.last_fast_outcome(),
@@ -135,6 +128,32 @@ fn replay(settings: MpcSettings) -> Vec<Step> {
     steps
 }
 
+/// The steps answered by `path`: each checked (its outcome, no allocation, within 1e-6
+/// relative of the exact solution, else of Clarabel); returns them with the worst
+/// relative difference.
+fn answers(steps: &[Step], path: SolvePath) -> (Vec<&Step>, f64) {
+    let mut worst = 0.0_f64;
+    let answered: Vec<&Step> = steps.iter().filter(|s| s.path == path).collect();
+    for s in &answered {
+        assert!(
+            match path {
+                SolvePath::ActiveSet => matches!(s.outcome, Some(FastOutcome::ActiveSet { .. })),
+                _ => matches!(s.outcome, Some(FastOutcome::InteriorPoint { .. })),
+            },
+            "{path:?}: outcome {:?}",
+            s.outcome
+        );
+        assert_eq!(s.allocs, 0, "a {path:?} step allocated");
+        assert!(
+            s.rel <= 1e-6,
+            "{path:?} vs the exact solution: relative {:.2e}",
+            s.rel
+        );
+        worst = worst.max(s.rel);
+    }
+    (answered, worst)
+}
+
 /// The active-set tiers hold every row (rotor boxes, vz, the tilt facets, the rates):
 /// on these states, where tilt and rate rows are active, their answers equal Clarabel's
 /// to 1e-6 relative without allocating, and some hold a tilt or rate row.
@@ -144,23 +163,10 @@ fn active_set_answers_with_tilt_and_rate_rows_equal_clarabel() {
         horizon: HORIZON,
         ..MpcSettings::default()
     });
-    let (mut answered, mut with_rows, mut tight, mut worst) = (0, 0, 0, 0.0_f64);
-    for s in &steps {
-        if s.path != SolvePath::ActiveSet {
-            continue;
-        }
-        assert!(matches!(s.outcome, Some(FastOutcome::ActiveSet { .. })));
-        assert_eq!(s.allocs, 0, "an active-set step allocated");
-        assert!(
-            s.rel <= 1e-6,
-            "active set vs Clarabel: relative {:.2e}",
-            s.rel
-        );
-        worst = worst.max(s.rel);
-        answered += 1;
-        with_rows += usize::from(s.envelope_row_active);
-        tight += usize::from(s.exact);
-    }
+    let (done, worst) = answers(&steps, SolvePath::ActiveSet);
+    let answered = done.len();
+    let with_rows = done.iter().filter(|s| s.envelope_row_active).count();
+    let tight = done.iter().filter(|s| s.exact).count();
     let clarabel = steps
         .iter()
         .filter(|s| s.path == SolvePath::Clarabel)
@@ -195,21 +201,8 @@ fn interior_point_answers_equal_clarabel_and_allocate_nothing() {
     settings.fast.max_cold_active = 1;
     settings.fast.admm_max_iter = 0;
     let steps = replay(settings);
-    let (mut answered, mut worst) = (0, 0.0_f64);
-    for s in &steps {
-        if s.path != SolvePath::InteriorPoint {
-            continue;
-        }
-        assert!(matches!(s.outcome, Some(FastOutcome::InteriorPoint { .. })));
-        assert_eq!(s.allocs, 0, "an interior-point step allocated");
-        assert!(
-            s.rel <= 1e-6,
-            "interior point vs Clarabel: relative {:.2e}",
-            s.rel
-        );
-        worst = worst.max(s.rel);
-        answered += 1;
-    }
+    let (done, worst) = answers(&steps, SolvePath::InteriorPoint);
+    let answered = done.len();
     eprintln!(
         "interior point answered {answered} of {} hard states, worst relative \
          difference to the exact solution (else Clarabel) {worst:.2e}",

@@ -81,7 +81,7 @@ impl FastMpc {
                 }
             }
             Constraint::Row { k, row, upper } => {
-                let v = self.sparse[row].value(&xs[k]);
+                let v = self.sparse[row].dot(&xs[k]);
                 (if upper { v } else { -v }, self.rows.as_slice()[row].bound)
             }
         }
@@ -98,7 +98,7 @@ impl FastMpc {
             }
             Constraint::Row { k, row, upper } => {
                 let c = self.sparse[row];
-                c.add_to(&mut self.q_lin[k], if upper { w } else { -w });
+                c.axpy(if upper { w } else { -w }, &mut self.q_lin[k]);
                 k
             }
         }
@@ -163,7 +163,7 @@ impl FastMpc {
                     continue;
                 }
                 let r = self.rows.as_slice()[row];
-                let v = self.sparse[row].value(&self.xs[k]);
+                let v = self.sparse[row].dot(&self.xs[k]);
                 let up = Constraint::Row {
                     k,
                     row,
@@ -273,7 +273,7 @@ impl FastMpc {
                     let side = self.relaxed[k * nr + row];
                     let r = &self.rows.as_slice()[row];
                     if side.is_some()
-                        && self.sparse[row].value(&self.xs[k]) * side.sign()
+                        && self.sparse[row].dot(&self.xs[k]) * side.sign()
                             < r.bound - self.settings.tol_primal
                     {
                         self.relaxed[k * nr + row] = Side::None;
@@ -321,7 +321,7 @@ impl FastMpc {
         for k in 1..=self.horizon {
             for (row, r) in self.rows.as_slice().iter().enumerate() {
                 if !self.relaxed[k * nr + row].is_some() {
-                    worst = worst.max(self.sparse[row].value(&self.xs[k]).abs() - r.bound);
+                    worst = worst.max(self.sparse[row].dot(&self.xs[k]).abs() - r.bound);
                 }
             }
         }

@@ -354,6 +354,20 @@ impl FastMpc {
         &self.relaxed
     }
 
+    /// Whether the last plan holds a state row other than vz (a tilt facet or a rate
+    /// bound) in its active set, or has one relaxed.
+    pub fn holds_envelope_row(&self) -> bool {
+        let rows = self.rows.as_slice();
+        self.active
+            .iter()
+            .any(|c| matches!(c, Constraint::Row { row, .. } if rows[*row].kind != RowKind::Vz))
+            || self
+                .relaxed
+                .iter()
+                .enumerate()
+                .any(|(i, side)| side.is_some() && rows[i % rows.len()].kind != RowKind::Vz)
+    }
+
     /// The state rows the path holds (the QP's, vz first when there is one).
     pub fn state_rows(&self) -> &StateRows {
         &self.rows

@@ -65,7 +65,7 @@ impl FastMpc {
             for (row, r) in self.rows.as_slice().iter().enumerate() {
                 let side = self.relaxed[k * nr + row];
                 if let (true, Some(rho)) = (side.is_some(), r.rho) {
-                    self.sparse[row].add_to(&mut self.q_lin[k], rho * side.sign());
+                    self.sparse[row].axpy(rho * side.sign(), &mut self.q_lin[k]);
                 }
             }
         }

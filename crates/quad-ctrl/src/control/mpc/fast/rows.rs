@@ -2,7 +2,7 @@
 //! one inequality held as an equality in the active set, and a state row's functional
 //! by its nonzeros.
 
-use quad_dyn::{State, NX};
+use quad_dyn::{MatA, State, NX};
 
 /// Which side of a two-sided bound `|v| <= b` a row is at, if any: a relaxed soft bound
 /// (its penalty active), a vz bound found dependent on active rotor bounds, or the
@@ -47,11 +47,11 @@ impl Side {
 }
 
 /// A state row's functional `c` by its nonzeros (the rows have one or two), for the
-/// row values and terms computed on every plan.
+/// row values and terms computed on every plan and in the interior-point tier.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct SparseRow {
     idx: [usize; NX],
-    coef: [f64; NX],
+    val: [f64; NX],
     len: usize,
 }
 
@@ -59,13 +59,13 @@ impl SparseRow {
     pub(super) fn new(c: &State) -> Self {
         let mut r = Self {
             idx: [0; NX],
-            coef: [0.0; NX],
+            val: [0.0; NX],
             len: 0,
         };
         for (i, &v) in c.iter().enumerate() {
             if v != 0.0 {
                 r.idx[r.len] = i;
-                r.coef[r.len] = v;
+                r.val[r.len] = v;
                 r.len += 1;
             }
         }
@@ -74,19 +74,29 @@ impl SparseRow {
 
     /// `c' x`.
     #[inline(always)]
-    pub(super) fn value(&self, x: &State) -> f64 {
-        let mut v = 0.0;
-        for t in 0..self.len {
-            v += self.coef[t] * x[self.idx[t]];
+    pub(super) fn dot(&self, x: &State) -> f64 {
+        let mut s = 0.0;
+        for n in 0..self.len {
+            s += self.val[n] * x[self.idx[n]];
         }
-        v
+        s
     }
 
-    /// `q += w c`.
+    /// `x += a c`.
     #[inline(always)]
-    pub(super) fn add_to(&self, q: &mut State, w: f64) {
-        for t in 0..self.len {
-            q[self.idx[t]] += w * self.coef[t];
+    pub(super) fn axpy(&self, a: f64, x: &mut State) {
+        for n in 0..self.len {
+            x[self.idx[n]] += a * self.val[n];
+        }
+    }
+
+    /// `M += a c c'`.
+    #[inline]
+    pub(super) fn rank_one(&self, a: f64, m: &mut MatA) {
+        for p in 0..self.len {
+            for q in 0..self.len {
+                m[(self.idx[p], self.idx[q])] += a * self.val[p] * self.val[q];
+            }
         }
     }
 }

@@ -83,59 +83,6 @@ fn row_at(j: usize) -> usize {
     2 * NU + 3 * j
 }
 
-/// A state row's functional as its nonzeros.
-#[derive(Debug, Clone, Copy)]
-struct SparseRow {
-    idx: [usize; NX],
-    val: [f64; NX],
-    len: usize,
-}
-
-impl SparseRow {
-    fn new(c: &State) -> Self {
-        let mut r = Self {
-            idx: [0; NX],
-            val: [0.0; NX],
-            len: 0,
-        };
-        for (i, &v) in c.iter().enumerate() {
-            if v != 0.0 {
-                r.idx[r.len] = i;
-                r.val[r.len] = v;
-                r.len += 1;
-            }
-        }
-        r
-    }
-
-    #[inline]
-    fn dot(&self, x: &State) -> f64 {
-        let mut s = 0.0;
-        for n in 0..self.len {
-            s += self.val[n] * x[self.idx[n]];
-        }
-        s
-    }
-
-    /// `x += a c`.
-    #[inline]
-    fn axpy(&self, a: f64, x: &mut State) {
-        for n in 0..self.len {
-            x[self.idx[n]] += a * self.val[n];
-        }
-    }
-
-    /// `M += a c c'`.
-    #[inline]
-    fn rank_one(&self, a: f64, m: &mut MatA) {
-        for p in 0..self.len {
-            for q in 0..self.len {
-                m[(self.idx[p], self.idx[q])] += a * self.val[p] * self.val[q];
-            }
-        }
-    }
-}
-
 /// The interior-point tier's data and workspaces (all allocated at setup).
 #[derive(Debug, Clone)]
 pub(super) struct Ipm {
