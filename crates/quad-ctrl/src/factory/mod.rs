@@ -332,11 +332,12 @@ impl ControllerSpec {
         }
     }
 
-    /// The controller's vertical-speed bound (m/s), if it has one (the MPC with
-    /// `state_constraints`).
+    /// The controller's vertical-speed bound (m/s), if it has one: the MPC's `vz_max`
+    /// with `state_constraints`, else its envelope bound `max_vertical_speed` when finite.
     pub fn vz_max(&self) -> Option<f64> {
         match self {
             Self::Mpc(s) if s.state_constraints => Some(s.vz_max),
+            Self::Mpc(s) if s.max_vertical_speed.is_finite() => Some(s.max_vertical_speed),
             _ => None,
         }
     }
