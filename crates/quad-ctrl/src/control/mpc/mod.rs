@@ -291,41 +291,39 @@ impl Mpc {
         if self.settings.fast_path {
             let outcome = self.fast.solve_within(&x0, &mut budget);
             self.last_fast_outcome = Some(outcome);
-            match outcome {
+            let answered = match outcome {
                 FastOutcome::Unconstrained => {
                     self.paths.unconstrained += 1;
-                    self.last_path = SolvePath::Unconstrained;
-                    self.store_fast_plan();
-                    let u = self.accept_plan(frame);
-                    self.last_solve_time = start.elapsed().as_secs_f64();
-                    return Ok(u);
+                    Some(SolvePath::Unconstrained)
                 }
                 FastOutcome::ActiveSet {
                     admm_iterations, ..
                 } => {
                     self.paths.active_set += 1;
                     self.paths.admm += u64::from(admm_iterations > 0);
-                    self.last_path = SolvePath::ActiveSet;
-                    self.store_fast_plan();
-                    let u = self.accept_plan(frame);
-                    self.last_solve_time = start.elapsed().as_secs_f64();
-                    return Ok(u);
+                    Some(SolvePath::ActiveSet)
                 }
                 FastOutcome::InteriorPoint { .. } => {
                     self.paths.interior_point += 1;
-                    self.last_path = SolvePath::InteriorPoint;
-                    self.store_fast_plan();
-                    let u = self.accept_plan(frame);
-                    self.last_solve_time = start.elapsed().as_secs_f64();
-                    return Ok(u);
+                    Some(SolvePath::InteriorPoint)
                 }
+                FastOutcome::Declined(_) => None,
+            };
+            if let Some(path) = answered {
+                self.last_path = path;
+                self.store_fast_plan();
+                let u = self.accept_plan(frame);
+                self.last_solve_time = start.elapsed().as_secs_f64();
+                return Ok(u);
+            }
+            match outcome {
                 FastOutcome::Declined(DeclineReason::Deadline) => {
                     return Ok(self.out_of_budget(t, x, start, Exhausted::Deadline));
                 }
                 FastOutcome::Declined(DeclineReason::WorkBudget) => {
                     return Ok(self.out_of_budget(t, x, start, Exhausted::Work));
                 }
-                FastOutcome::Declined(_) => {}
+                _ => {}
             }
         }
         // 3. Clarabel, with the time and work left.
