@@ -26,7 +26,7 @@
 //! once at setup, so each iteration is one affine backward pass and one rollout,
 //! `O(N nx (nx + nu))`, without allocation.
 
-use super::{Constraint, Side, StepBudget, VzBound, VZ};
+use super::{Constraint, Side, StageModel, StepBudget, VzBound, VZ};
 use nalgebra::SMatrix;
 use quad_dyn::{Input, MatA, MatB, State, NU, NX};
 
@@ -85,19 +85,21 @@ impl Admm {
     /// Cache the augmented Riccati gains for the rotor bounds `du_lo..du_hi` (N,
     /// relative to hover) and the vz bound `vz`. `sig_u` (per N^2) and `sig_v` (per
     /// (m/s)^2) are the ADMM penalties of the rotor and vz rows.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn new(
-        a: &MatA,
-        b: &MatB,
-        q_diag: &State,
-        r_diag: &Input,
-        p_term: &MatA,
-        n: usize,
+    pub(super) fn new(
+        model: &StageModel<'_>,
         (du_lo, du_hi, vz): (f64, f64, VzBound),
         sig_u: f64,
         sig_v: f64,
         max_iter: usize,
     ) -> Option<Self> {
+        let StageModel {
+            a,
+            b,
+            q_diag,
+            r_diag,
+            p_term,
+            horizon: n,
+        } = *model;
         let mut k = vec![SMatrix::<f64, NU, NX>::zeros(); n];
         let mut ginv = vec![SMatrix::<f64, NU, NU>::zeros(); n];
         let mut pk = vec![MatA::zeros(); n + 1];

@@ -64,6 +64,19 @@ use ipm::Ipm;
 use nalgebra::SMatrix;
 use quad_dyn::{Input, MatA, MatB, State, NU, NX};
 
+/// The LQ stage model both iterative tiers (ADMM, interior point) are built on: the
+/// prediction model `(a, b)`, the diagonal weights, the terminal weight `P` and the
+/// horizon.
+#[derive(Debug, Clone, Copy)]
+struct StageModel<'m> {
+    a: &'m MatA,
+    b: &'m MatB,
+    q_diag: &'m State,
+    r_diag: &'m Input,
+    p_term: &'m MatA,
+    horizon: usize,
+}
+
 /// Index of `vz` in the state.
 const VZ: usize = 5;
 
@@ -189,6 +202,14 @@ impl FastMpc {
         })?;
         let ginv = gchol.inverse();
         let n = horizon;
+        let model = StageModel {
+            a,
+            b,
+            q_diag,
+            r_diag,
+            p_term,
+            horizon: n,
+        };
         if !(settings.admm_sigma.is_finite() && settings.admm_sigma > 0.0) {
             return Err(CtrlError::InvalidSetting {
                 name: "admm_sigma",
@@ -202,12 +223,7 @@ impl FastMpc {
             let sig_v = settings.admm_sigma * p_term[(VZ, VZ)];
             Some(
                 Admm::new(
-                    a,
-                    b,
-                    q_diag,
-                    r_diag,
-                    p_term,
-                    n,
+                    &model,
                     (du_lo, du_hi, vz),
                     sig_u,
                     sig_v,
@@ -227,12 +243,7 @@ impl FastMpc {
         }
         let ipm = (settings.ipm_max_iter > 0).then(|| {
             Box::new(Ipm::new(
-                a,
-                b,
-                q_diag,
-                r_diag,
-                p_term,
-                n,
+                &model,
                 (du_lo, du_hi),
                 rows,
                 settings.ipm_max_iter,

@@ -149,19 +149,21 @@ pub(super) struct Ipm {
 impl Ipm {
     /// The tier for horizon `n`, prediction model `(a, b)`, weights, rotor bounds relative
     /// to hover and the state rows.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn new(
-        a: &MatA,
-        b: &MatB,
-        q_diag: &State,
-        r_diag: &Input,
-        p_term: &MatA,
-        n: usize,
+        model: &StageModel<'_>,
         du: (f64, f64),
         state_rows: &StateRows,
         max_iter: usize,
         tol: f64,
     ) -> Self {
+        let StageModel {
+            a,
+            b,
+            q_diag,
+            r_diag,
+            p_term,
+            horizon: n,
+        } = *model;
         let mut a_nz = Vec::new();
         for j in 0..NX {
             for i in 0..NX {
