@@ -10,7 +10,7 @@
 
 use quad_ctrl::control::mpc::exact::{active_set, solve_on_active_set};
 use quad_ctrl::control::mpc::fast::FastOutcome;
-use quad_ctrl::control::mpc::{Mpc, MpcSettings, SolvePath};
+use quad_ctrl::control::mpc::{Mpc, MpcSettings, QpData, SolvePath};
 use quad_ctrl::sim::simulate;
 use quad_ctrl::studies::envelope::{starts, EnvelopeSettings, StartKind};
 use quad_ctrl::Controller;
@@ -74,6 +74,11 @@ struct Step {
     allocs: u64,
     /// The fast path's active set holds a tilt or rate row.
     envelope_row_active: bool,
+    /// The fast plan's QP cost above Clarabel's, relative to `max(1, |cost|)` (0 where
+    /// Clarabel answered).
+    cost_excess: f64,
+    /// The fast plan's largest QP constraint violation.
+    infeasibility: f64,
 }
 
 /// Replay the hard flights through an MPC with `settings` and a Clarabel-only MPC on the
@@ -97,7 +102,7 @@ fn replay(settings: MpcSettings) -> Vec<Step> {
         exact.reset();
         for (t, x) in flight {
             let (u, allocs) = common::count(|| mpc.control(*t, x).unwrap());
-            let ue = exact.control(*t, x).unwrap();
+            exact.control(*t, x).unwrap();
             assert!(u.iter().all(|v| v.is_finite()));
             assert_eq!(exact.last_status().as_str(), "solved", "t = {t}");
             let du = mpc.qp_move().unwrap() - hover;
@@ -111,7 +116,16 @@ fn replay(settings: MpcSettings) -> Vec<Step> {
             let certified = ex.is_some();
             let du_ref = match ex {
                 Some(ex) => Input::from_column_slice(&ex.z[0..4]),
-                None => ue - hover,
+                None => exact.qp_move().unwrap() - hover,
+            };
+            // the cost of the fast plan in the QP, beside Clarabel's, and its feasibility
+            let (cost_excess, infeasibility) = if mpc.last_path() != SolvePath::Clarabel {
+                let qp = exact.qp_data();
+                let (f_fast, viol) = cost_and_violation(&qp, &fast_plan(&mpc, &qp));
+                let (f_exact, _) = cost_and_violation(&qp, exact.qp_solution().x);
+                ((f_fast - f_exact) / f_exact.abs().max(1.0), viol)
+            } else {
+                (0.0, 0.0)
             };
             let fast = mpc.fast_path();
             let envelope_row_active = fast.holds_envelope_row();
@@ -122,6 +136,8 @@ fn replay(settings: MpcSettings) -> Vec<Step> {
                 exact: certified,
                 allocs,
                 envelope_row_active,
+                cost_excess,
+                infeasibility,
             });
         }
     }
@@ -129,8 +145,8 @@ fn replay(settings: MpcSettings) -> Vec<Step> {
 }
 
 /// The steps answered by `path`: each checked (its outcome, no allocation, within 1e-6
-/// relative of the exact solution, else of Clarabel); returns them with the worst
-/// relative difference.
+/// relative of the exact solution, else of Clarabel's first move; feasible in the QP and
+/// no costlier than Clarabel's plan); returns them with the worst relative difference.
 fn answers(steps: &[Step], path: SolvePath) -> (Vec<&Step>, f64) {
     let mut worst = 0.0_f64;
     let answered: Vec<&Step> = steps.iter().filter(|s| s.path == path).collect();
@@ -146,8 +162,18 @@ fn answers(steps: &[Step], path: SolvePath) -> (Vec<&Step>, f64) {
         assert_eq!(s.allocs, 0, "a {path:?} step allocated");
         assert!(
             s.rel <= 1e-6,
-            "{path:?} vs the exact solution: relative {:.2e}",
-            s.rel
+            "{path:?} vs the exact solution: relative {:.2e} ({:?}, exact reference: {})",
+            s.rel,
+            s.outcome,
+            s.exact
+        );
+        // independent of any active set: the plan is feasible and costs no more than
+        // Clarabel's (tol 1e-11)
+        assert!(
+            s.infeasibility <= 1e-8 && s.cost_excess <= 1e-9,
+            "{path:?}: plan infeasible by {:.1e} or costlier than Clarabel's by {:.1e}",
+            s.infeasibility,
+            s.cost_excess
         );
         worst = worst.max(s.rel);
     }
@@ -203,11 +229,81 @@ fn interior_point_answers_equal_clarabel_and_allocate_nothing() {
     let steps = replay(settings);
     let (done, worst) = answers(&steps, SolvePath::InteriorPoint);
     let answered = done.len();
+    let polished = done
+        .iter()
+        .filter(|s| {
+            matches!(
+                s.outcome,
+                Some(FastOutcome::InteriorPoint { polished: true, .. })
+            )
+        })
+        .count();
+    let tight = done.iter().filter(|s| s.exact).count();
     eprintln!(
-        "interior point answered {answered} of {} hard states, worst relative \
-         difference to the exact solution (else Clarabel) {worst:.2e}",
+        "interior point answered {answered} of {} hard states ({polished} polished, {tight} \
+         compared with the exact solution), worst relative difference to the exact \
+         solution (else Clarabel) {worst:.2e}",
         steps.len()
     );
-    // the comparison must have been made (a tier that never answers proves nothing)
-    assert!(answered >= 3, "the interior point answered {answered}");
+    // the comparison must have been made (a tier that never answers proves nothing),
+    // and the polish must be among the answers, compared with the exact solution
+    assert!(answered >= 20, "the interior point answered {answered}");
+    assert!(polished >= 10, "only {polished} answers were polished");
+    assert!(
+        tight * 10 >= answered * 9,
+        "only {tight} of {answered} compared exactly"
+    );
+}
+
+/// The fast path's plan as a QP vector: its inputs and states, each soft row's scaled
+/// slack `rho * max(0, |c' x| - b)` (the smallest the rows allow).
+fn fast_plan(mpc: &Mpc, qp: &QpData<'_>) -> Vec<f64> {
+    let l = qp.layout;
+    let f = mpc.fast_path();
+    let mut z = vec![0.0; l.n];
+    for k in 0..l.horizon {
+        z[l.u(k)..l.u(k) + 4].copy_from_slice(f.inputs()[k].as_slice());
+        z[l.x(k + 1)..l.x(k + 1) + 12].copy_from_slice(f.states()[k + 1].as_slice());
+        let mut j = 0;
+        for r in l.rows.as_slice() {
+            if let Some(rho) = r.rho {
+                let v = r.c.dot(&f.states()[k + 1]);
+                z[l.slack(k + 1, j)] = rho * (v.abs() - r.bound).max(0.0);
+                j += 1;
+            }
+        }
+    }
+    z
+}
+
+/// The QP's cost `1/2 z' P z + q' z` at `z` (from `P`'s upper triangle) and its largest
+/// constraint violation (equality rows in magnitude, inequality rows above their bound).
+fn cost_and_violation(qp: &QpData<'_>, z: &[f64]) -> (f64, f64) {
+    let mut f = 0.0;
+    let p = qp.p;
+    for j in 0..p.n {
+        for idx in p.colptr[j]..p.colptr[j + 1] {
+            let i = p.rowval[idx];
+            let v = p.nzval[idx];
+            f += if i == j {
+                0.5 * v * z[i] * z[i]
+            } else {
+                v * z[i] * z[j]
+            };
+        }
+    }
+    f += qp.q.iter().zip(z).map(|(a, b)| a * b).sum::<f64>();
+    let a = qp.a;
+    let mut az = vec![0.0; a.m];
+    for (j, zj) in z.iter().enumerate().take(a.n) {
+        for idx in a.colptr[j]..a.colptr[j + 1] {
+            az[a.rowval[idx]] += a.nzval[idx] * zj;
+        }
+    }
+    let mut viol: f64 = 0.0;
+    for (r, (v, b)) in az.iter().zip(qp.b).enumerate() {
+        let d = v - b;
+        viol = viol.max(if r < qp.n_eq { d.abs() } else { d.max(0.0) });
+    }
+    (f, viol)
 }

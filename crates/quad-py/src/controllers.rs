@@ -583,10 +583,15 @@ impl PyMpc {
                 d.set_item("active", active)?;
                 d.set_item("admm_iterations", admm_iterations)?;
             }
-            FastOutcome::InteriorPoint { iterations, active } => {
+            FastOutcome::InteriorPoint {
+                iterations,
+                active,
+                polished,
+            } => {
                 d.set_item("outcome", "interior_point")?;
                 d.set_item("iterations", iterations)?;
                 d.set_item("active", active)?;
+                d.set_item("polished", polished)?;
             }
             FastOutcome::Declined(reason) => {
                 d.set_item("outcome", "declined")?;

@@ -438,7 +438,8 @@ class Mpc:
     def last_fast_outcome(self) -> Optional[Dict[str, Union[str, int]]]:
         """The fast path's last answer: {"outcome": "unconstrained"}, {"outcome":
         "active_set", "corrections", "active", "admm_iterations"}, {"outcome":
-        "interior_point", "iterations", "active"}, or {"outcome": "declined", "reason"};
+        "interior_point", "iterations", "active", "polished"}, or {"outcome": "declined",
+        "reason"};
         None before the first step or with the fast path off."""
     @property
     def horizon(self) -> int: ...

@@ -24,6 +24,9 @@ pub enum FastOutcome {
         iterations: usize,
         /// Rows found active at the answer (rotor and state rows).
         active: usize,
+        /// Whether the answer is the polish's (the exact solution on the active rows the
+        /// iterate identified, `fast/ipm/polish.rs`) rather than the iterate itself.
+        polished: bool,
     },
     /// The fast path gave up; the caller must solve with the QP solver.
     Declined(DeclineReason),

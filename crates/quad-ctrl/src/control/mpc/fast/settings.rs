@@ -30,9 +30,9 @@ pub struct FastSettings {
     /// Iteration limit of the interior-point tier (`fast/ipm/`), which holds every row
     /// of the QP (rotor, vz, tilt and rate rows) and runs when the active-set tiers
     /// decline, before Clarabel; 0 (the default) turns it off. Off by default because on
-    /// the recorded hard states it certifies only a few percent of the steps it is given
-    /// (its Newton directions lose their precision before its tolerances are met, and a
-    /// failed attempt adds its iterations to the step; docs/fastpath.md).
+    /// the recorded hard states it certifies (with its polish, `fast/ipm/polish.rs`) only
+    /// a quarter to a half of the steps it is given, at 0.66 ms per iteration at N = 50,
+    /// and a failed attempt adds its iterations to the step (docs/fastpath.md).
     pub ipm_max_iter: usize,
     /// Tolerance of the interior-point tier on each row's complementarity relative to
     /// its multiplier, `t lambda / max(1, lambda)` (the slack of an active row, the

@@ -70,6 +70,7 @@ impl FastMpc {
         FastOutcome::InteriorPoint {
             iterations: ipm.iterations(),
             active,
+            polished: ipm.polishes().1 > 0,
         }
     }
 }

@@ -38,6 +38,16 @@
 //! `t_i lambda_i` of every row are below their tolerances. The applied plan is then the
 //! inputs projected onto the rotor box (they move by at most the primal tolerance) and
 //! the states rolled out from them exactly.
+//!
+//! # The polish
+//! The directions lose their precision before the complementarity reaches its
+//! tolerance on most hard states (the weights of rows at their bounds reach 1e14 and
+//! more). From the iteration where the complementarity is below [`POLISH_FROM_GAP`] and
+//! the dual residual below [`POLISH_FROM_DUAL`], each iteration first tries the polish
+//! (`polish.rs`): the exact solution on the rows the iterate holds active, by the method
+//! of multipliers with conjugate gradients on one Riccati factorization with moderate
+//! weights, corrected like a primal-dual active set and checked by the same certificate.
+//! An answer is the polish's or the iterate's, whichever certifies first.
 
 // Stage- and row-indexed numerics: the indices are the math's (s, i, j).
 #![allow(clippy::needless_range_loop)]
@@ -47,6 +57,9 @@ use super::*;
 
 mod answer;
 mod newton;
+mod polish;
+
+use polish::Weights;
 
 /// Iterative refinements of each Newton direction (measured on the recorded hard
 /// states at N = 50: none certified 1 of 602 steps, one 10, two 29; docs/fastpath.md).
@@ -62,6 +75,13 @@ type Rows = [f64; NI];
 type PerRow = [f64; R];
 type Gain = SMatrix<f64, NU, NX>;
 type MatU = SMatrix<f64, NU, NU>;
+
+/// Largest relative complementarity at which a polish is tried (measured on the
+/// recorded hard states, docs/fastpath.md).
+const POLISH_FROM_GAP: f64 = 1e-4;
+
+/// Largest relative dual residual at which a polish is tried.
+const POLISH_FROM_DUAL: f64 = 1e-6;
 
 /// Fraction of the distance to the boundary a step may go.
 const TO_BOUNDARY: f64 = 0.995;
@@ -144,6 +164,24 @@ pub(super) struct Ipm {
     gsig: Vec<PerRow>,
     d_ff: Vec<Input>,
     iterations: usize,
+    /// Which weights the factorization takes (`polish.rs`).
+    weights: Weights,
+    // the polish: penalties and multipliers per row, relaxed side per state row
+    pw: Vec<Rows>,
+    py: Vec<Rows>,
+    rel: Vec<PerRow>,
+    // the polish's conjugate gradients: residual, direction, dual operator on it
+    cg_r: Vec<Rows>,
+    cg_p: Vec<Rows>,
+    cg_mp: Vec<Rows>,
+    // the iterate saved while a polish is tried
+    su: Vec<Input>,
+    sx: Vec<State>,
+    ssig: Vec<PerRow>,
+    st: Vec<Rows>,
+    slam: Vec<Rows>,
+    /// Polishes tried and certified in the last solve.
+    polishes: (usize, usize),
 }
 
 impl Ipm {
@@ -249,6 +287,19 @@ impl Ipm {
             gsig: vec![zp; n],
             d_ff: vec![Input::zeros(); n],
             iterations: 0,
+            weights: Weights::Newton,
+            pw: vec![zr; n],
+            py: vec![zr; n],
+            rel: vec![zp; n],
+            cg_r: vec![zr; n],
+            cg_p: vec![zr; n],
+            cg_mp: vec![zr; n],
+            su: vec![Input::zeros(); n],
+            sx: vec![State::zeros(); n + 1],
+            ssig: vec![zp; n],
+            st: vec![zr; n],
+            slam: vec![zr; n],
+            polishes: (0, 0),
         }
     }
 
@@ -256,6 +307,11 @@ impl Ipm {
     /// moved inside the rotor box).
     pub(super) fn set_start(&mut self, us: &[Input]) {
         self.u_start.copy_from_slice(us);
+    }
+
+    /// Polishes tried and certified in the last solve.
+    pub(super) fn polishes(&self) -> (usize, usize) {
+        self.polishes
     }
 
     /// Iterations of the last solve.
@@ -351,6 +407,7 @@ impl Ipm {
     ) -> Result<usize, IpmFail> {
         self.init(x0, drift);
         self.iterations = 0;
+        self.polishes = (0, 0);
         let mut it = 0;
         let mut best_dual = f64::INFINITY;
         let mut last_alpha = 1.0;
@@ -361,6 +418,15 @@ impl Ipm {
             }
             if r_prim <= self.tol_primal() && r_dual <= self.tol_dual() && gap_max <= self.tol {
                 break;
+            }
+            // the active rows identified: polish them into the exact solution
+            if gap_max <= POLISH_FROM_GAP && r_dual <= POLISH_FROM_DUAL {
+                budget.charge(1).map_err(IpmFail::Budget)?;
+                self.polishes.0 += 1;
+                if self.polish(q_lin) {
+                    self.polishes.1 += 1;
+                    break;
+                }
             }
             if it >= self.max_iter {
                 return Err(IpmFail::Iterations);

@@ -90,6 +90,14 @@ impl Ipm {
     /// Factor the Newton system at the current iterate: row weights, the slack
     /// elimination and the Riccati recursion. `None` when a factor is not positive definite.
     pub(super) fn factor(&mut self) -> Option<()> {
+        self.factor_with(Weights::Newton)
+    }
+
+    /// [`Ipm::factor`] with the row weights from `weights`: the Newton weights
+    /// `lambda / t` (soft rows' slacks eliminated), or the polish's penalties (every row
+    /// a hard row on its own, the slacks fixed; `polish.rs`).
+    pub(super) fn factor_with(&mut self, weights: Weights) -> Option<()> {
+        self.weights = weights;
         let n = self.n;
         let mut p = self.p_term;
         self.stage_weight(n, &mut p);
@@ -140,7 +148,10 @@ impl Ipm {
     /// The Newton weight `lambda / t` of row `i` of stage `s`.
     #[inline]
     fn weight(&self, s: usize, i: usize) -> f64 {
-        self.lam[s][i] / self.t[s][i]
+        match self.weights {
+            Weights::Newton => self.lam[s][i] / self.t[s][i],
+            Weights::Polish => self.pw[s][i],
+        }
     }
 
     /// Add the rows' weights of predicted step `k` (stage `k - 1`) to `m` and store the
@@ -151,7 +162,7 @@ impl Ipm {
             let i = row_at(j);
             let wp = self.weight(s, i);
             let wm = self.weight(s, i + 1);
-            let (a, d, sum) = if self.soft[j] {
+            let (a, d, sum) = if self.soft[j] && self.weights == Weights::Newton {
                 let w0 = self.weight(s, i + 2);
                 let sum = wp + wm + w0;
                 // W+ + W- - (W- - W+)^2 / sum, without the cancellation of large terms
@@ -163,6 +174,27 @@ impl Ipm {
             self.delta[s][j] = d;
             self.s_sum[s][j] = sum;
             self.rows[j].rank_one(a, m);
+        }
+    }
+
+    /// The step `(du, dx)` (homogeneous dynamics, `dx_0 = 0`) that minimizes the LQ
+    /// problem of the current factorization with the gradients `gu` (inputs) and `gx`
+    /// (states, index `k = 1..=N`): the backward affine pass and the forward rollout.
+    pub(super) fn lq_pass(&mut self) {
+        let n = self.n;
+        let mut p = self.gx[n];
+        for s in (0..n).rev() {
+            let h = self.gu[s] + self.bt * p;
+            self.d_ff[s] = -(self.ginv[s] * h);
+            if s >= 1 {
+                p = self.gx[s] + self.at_mul(&p) - self.kk[s].transpose() * h;
+            }
+        }
+        self.dx[0] = State::zeros();
+        for s in 0..n {
+            let du = self.d_ff[s] - self.kk[s] * self.dx[s];
+            self.du[s] = du;
+            self.dx[s + 1] = self.a_mul(&self.dx[s]) + self.b * du;
         }
     }
 
@@ -278,22 +310,7 @@ impl Ipm {
             }
             self.gx[k] = gx;
         }
-        // backward affine pass
-        let mut p = self.gx[n];
-        for s in (0..n).rev() {
-            let h = self.gu[s] + self.bt * p;
-            self.d_ff[s] = -(self.ginv[s] * h);
-            if s >= 1 {
-                p = self.gx[s] + self.at_mul(&p) - self.kk[s].transpose() * h;
-            }
-        }
-        // forward rollout of the step
-        self.dx[0] = State::zeros();
-        for s in 0..n {
-            let du = self.d_ff[s] - self.kk[s] * self.dx[s];
-            self.du[s] = du;
-            self.dx[s + 1] = self.a_mul(&self.dx[s]) + self.b * du;
-        }
+        self.lq_pass();
         // slacks, row slacks and multipliers
         let zero = [0.0; NI];
         for s in 0..n {
