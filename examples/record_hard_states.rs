@@ -238,7 +238,7 @@ fn run_counts(data: &HardStates, settings: MpcSettings, cold: bool) -> Res<Repla
 /// (the same QP at every state) and compare the commands where the fast path answered.
 fn compare(horizons: &[usize], state_constraints: bool, ipm_max_iter: usize) -> Res<()> {
     use quad_ctrl::control::mpc::SolvePath;
-    println!("| N | config | path | states | median / p99 / worst (ms) | max abs. command error vs Clarabel (N) | IPM iterations median / max |");
+    println!("| N | config | path | states | median / p99 / worst (ms) | max abs. first-move difference to Clarabel (N) | IPM iterations median / max |");
     println!("|---|---|---|---|---|---|---|");
     for &n in horizons {
         let data = hard_states::load(n)?;
@@ -278,12 +278,20 @@ fn compare(horizons: &[usize], state_constraints: bool, ipm_max_iter: usize) -> 
                 };
                 let u = u?;
                 let ue = exact.control(*t, x)?;
-                let err = if exact.last_status().as_str() == "solved" {
-                    (u - ue).amax()
-                } else {
-                    0.0
-                };
+                // the QP's first moves (the applied commands realize them at the real
+                // attitude, which can magnify a difference)
                 let path = fast.last_path();
+                let err = match (
+                    exact.last_status().as_str(),
+                    fast.qp_move(),
+                    exact.qp_move(),
+                ) {
+                    ("solved", Some(a), Some(b)) => (a - b).amax(),
+                    _ => 0.0,
+                };
+                if !(u.iter().chain(ue.iter()).all(|v| v.is_finite())) {
+                    return Err("non-finite command".into());
+                }
                 let e = by_path.entry(path.as_str()).or_default();
                 e.0.push(dt);
                 if path != SolvePath::Clarabel {

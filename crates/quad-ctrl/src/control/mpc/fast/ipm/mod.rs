@@ -416,7 +416,11 @@ impl Ipm {
             if !(r_dual.is_finite() && r_prim.is_finite() && gap_max.is_finite()) {
                 return Err(IpmFail::Numerical);
             }
-            if r_prim <= self.tol_primal() && r_dual <= self.tol_dual() && gap_max <= self.tol {
+            if r_prim <= self.tol_primal()
+                && r_dual <= self.tol_dual()
+                && gap_max <= self.tol
+                && self.input_stationarity() <= self.tol_stationarity()
+            {
                 break;
             }
             // the active rows identified: polish them into the exact solution
@@ -491,6 +495,14 @@ impl Ipm {
     /// Primal tolerance (N, m/s, rad, rad/s).
     fn tol_primal(&self) -> f64 {
         1e-9
+    }
+
+    /// Absolute tolerance on the stationarity in the inputs: `1e-6 min(r)`, so that it
+    /// alone moves the first move by at most 1e-6 N ([`Ipm::input_stationarity`]). The
+    /// relative dual tolerance does not bound that when multipliers of the size of the
+    /// soft rows' penalty (1e6) enter the stationarity.
+    fn tol_stationarity(&self) -> f64 {
+        1e-6 * self.r_diag.min()
     }
 
     /// Dual tolerance, relative to the largest term of each stationarity condition.

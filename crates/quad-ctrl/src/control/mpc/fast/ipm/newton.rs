@@ -87,6 +87,24 @@ impl Ipm {
         (r_dual, r_prim, gap_max, gap / count)
     }
 
+    /// The largest absolute stationarity residual in the inputs,
+    /// `|R u + lambda_up - lambda_lo + B' nu|` (with the costates of the last
+    /// [`Ipm::residuals`]). The condensed cost is strongly convex in the inputs with
+    /// modulus at least `min(r)`, so with every other KKT condition exact it bounds the
+    /// distance of the plan's inputs to the optimum by itself over `min(r)`.
+    pub(super) fn input_stationarity(&self) -> f64 {
+        let mut worst: f64 = 0.0;
+        for s in 0..self.n {
+            let bnu = self.bt * self.nu[s];
+            let (u, lam) = (&self.u[s], &self.lam[s]);
+            for i in 0..NU {
+                let r = self.r_diag[i] * u[i] + lam[2 * i] - lam[2 * i + 1] + bnu[i];
+                worst = worst.max(r.abs());
+            }
+        }
+        worst
+    }
+
     /// Factor the Newton system at the current iterate: row weights, the slack
     /// elimination and the Riccati recursion. `None` when a factor is not positive definite.
     pub(super) fn factor(&mut self) -> Option<()> {
@@ -124,7 +142,8 @@ impl Ipm {
                 // Joseph form, P_s = Q~_s + (A - B K)' P (A - B K) + K' R~ K: a sum of
                 // positive semidefinite terms, so rounding cannot make it indefinite when
                 // a row weight is nearly infinite (the form Q~ + A'PA - Hm'K can: G then
-                // loses its positive definiteness, measured on the recorded hard states)
+                // loses its positive definiteness, measured on the recorded hard states;
+                // docs/fastpath.md, "The polish", for the cheaper variants tried)
                 let mut acl = -(self.b * k);
                 for &(i, j, v) in &self.a_nz {
                     acl[(i, j)] += v;

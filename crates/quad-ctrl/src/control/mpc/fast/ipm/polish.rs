@@ -20,8 +20,8 @@
 //! The polished point is written into the iterate (each row's slack `t = h - a' z`,
 //! multipliers `y` on the active rows, 0 on the others, `rho` on a relaxed soft row's
 //! violated side, the soft rows' third multiplier `rho - y+ - y-`) and checked by the
-//! tier's own residuals ([`Ipm::residuals`]) and signs: every slack and multiplier
-//! nonnegative to the tolerances. A point that passes is a KKT point of the QP to the
+//! tier's own residuals ([`Ipm::residuals`], [`Ipm::input_stationarity`]) and signs:
+//! every slack and multiplier nonnegative to the tolerances. A point that passes is a KKT point of the QP to the
 //! tolerances, the same certificate as the interior point's; one that does not (an
 //! active row whose multiplier turns negative, a dropped row that the polished plan
 //! violates) is discarded and the interior point goes on from its saved iterate.
@@ -194,7 +194,11 @@ impl Ipm {
             self.used_rows()
                 .all(|i| self.t[s][i] >= -self.tol_primal() && self.lam[s][i] >= -self.tol_dual())
         });
-        signs_ok && r_prim <= self.tol_primal() && r_dual <= self.tol_dual() && gap_max <= self.tol
+        signs_ok
+            && r_prim <= self.tol_primal()
+            && r_dual <= self.tol_dual()
+            && gap_max <= self.tol
+            && self.input_stationarity() <= self.tol_stationarity()
     }
 
     /// Rows whose class the iterate does not decide yet (multiplier and slack within a
