@@ -109,6 +109,34 @@ fn envelope_vz_bound_recovers_the_start_the_control_only_mpc_lost() {
     );
 }
 
+/// Envelope start #6 of the 100-start hover study (seed 0: 4.3 m above and 7.8 m aside,
+/// climbing, yawed 2.1 rad, body rates near 4 rad/s) under a work budget of 2 units
+/// per step at N = 50: no step certifies a plan, so every command is the LQR
+/// fallback. It was lost (body rate past the monitor's 15 rad/s, peak tilt 1.36 rad,
+/// also under `deadline = 0.002`) while the MPC realized the fallback's moments a
+/// second time; realized once, as the envelope-form LQR does by itself, it recovers.
+#[test]
+fn mpc_under_a_tight_work_budget_recovers_on_its_lqr_fallback() {
+    let mut o = Options::new();
+    o.insert("horizon", OptValue::Int(50));
+    o.insert("max_work", OptValue::Int(2));
+    let s = EnvelopeSettings {
+        reference: hover(),
+        starts: 100,
+        seed: 0,
+        options: o,
+        ..EnvelopeSettings::default()
+    };
+    let start = starts(&s)[6];
+    assert!(
+        start.x0[2] > 14.0 && start.x0[8] < -2.0,
+        "the start moved: {start:?}"
+    );
+    let outcome = fly("mpc", &s, &start, &Cancel::never()).unwrap();
+    assert!(outcome.recovered, "{:?}", outcome.failure);
+    assert!(outcome.peak_tilt < 1.2, "peak tilt {}", outcome.peak_tilt);
+}
+
 /// The report's LQR (clamped per rotor, no envelope measures) flips the vehicle from 3 m
 /// to the side of a hover point, the envelope form does not; the supervision ends the
 /// report form's run with the reason and the time, and the log stops there.

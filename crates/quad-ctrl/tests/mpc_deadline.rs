@@ -2,6 +2,7 @@
 //! a finite command inside the rotor box and the status that says why, promptly; the
 //! work budget is deterministic; options and validation name the setting.
 
+use quad_ctrl::control::lqr::{Lqr, LqrForm, LqrSettings};
 use quad_ctrl::control::mpc::{Mpc, MpcSettings, MpcStatus};
 use quad_ctrl::factory::{build, ControllerKind, ControllerSpec, OptValue, Options, Setup};
 use quad_dyn::{AnyReference, Hover, Input, Params, Quadrotor, Reference, State};
@@ -82,6 +83,63 @@ fn a_tiny_deadline_answers_promptly_inside_the_rotor_box() {
             let c = m.status_counts();
             assert_eq!((c.deadline, c.steps(), c.solved), (3, 3, 0));
             assert_eq!(c.fallbacks(), 3);
+        }
+    }
+}
+
+#[test]
+fn the_lqr_fallback_is_the_envelope_lqr_command_realized_once() {
+    // With no plan to shift, the fallback is documented as the LQR move of this MPC's
+    // design: the envelope-form `Lqr` built from the same weights, period, limits and
+    // tilt limit, which realizes its moments at the real attitude and compensates its
+    // collective for the tilt itself. Checked against that controller, built on its
+    // own, at the tilted, tumbling hard state and at a hover state rolled 0.5 rad. (It
+    // was realized a second time by the MPC, which at this state distorted the
+    // moments enough to spin the vehicle past the monitor's 15 rad/s on an envelope
+    // start under a 2 ms deadline; docs/fastpath.md.)
+    let model = Quadrotor::new(Params::default()).unwrap();
+    let mut rolled = reference().sample(0.0).state();
+    rolled[6] = 0.5;
+    rolled[2] = 7.0;
+    for x in [hard_state(), rolled] {
+        for settings in [
+            MpcSettings {
+                horizon: 50,
+                deadline: 1e-9,
+                ..MpcSettings::default()
+            },
+            MpcSettings {
+                horizon: 50,
+                max_work: 1,
+                ..MpcSettings::default()
+            },
+        ] {
+            let mut m = mpc(settings);
+            let lqr = Lqr::new(
+                model,
+                reference(),
+                LqrSettings {
+                    q: settings.q,
+                    r: settings.r,
+                    dt: settings.dt,
+                    limits: settings.limits,
+                    form: LqrForm::Envelope,
+                    max_tilt: settings.max_tilt,
+                    ..LqrSettings::default()
+                },
+            )
+            .unwrap();
+            let (expected, _) = lqr.command(0.0, &x);
+            let u = m.control(0.0, &x).unwrap();
+            assert!(
+                matches!(m.last_status(), MpcStatus::Deadline | MpcStatus::WorkBudget),
+                "{:?}",
+                m.last_status()
+            );
+            assert!(m.qp_move().is_none(), "no plan: the LQR fallback");
+            assert!(in_box(&m, &u), "{u}");
+            let err = (u - expected).amax();
+            assert!(err <= 1e-12, "fallback {u} vs LQR {expected}: {err} N");
         }
     }
 }

@@ -129,6 +129,8 @@ pub struct Mpc {
     last_cmd: Input,
     /// Where the last state was with respect to `max_tilt` and the rate limit.
     envelope: EnvelopeState,
+    /// The last command is the LQR fallback's, already realized at the real attitude.
+    lqr_fallback: bool,
 }
 
 impl std::fmt::Debug for Mpc {
@@ -237,6 +239,7 @@ impl Mpc {
             wind,
             last_cmd: model.hover_input(),
             envelope: EnvelopeState::NotRun,
+            lqr_fallback: false,
         })
     }
 
@@ -244,7 +247,9 @@ impl Mpc {
     /// with `obs.state = x` (the MPC uses only the true state).
     pub fn control(&mut self, t: f64, x: &State) -> Result<Input, CtrlError> {
         let mut u = self.solve_step(t, x)?;
-        if self.settings.tilt_compensation || self.settings.exact_attitude {
+        // the LQR fallback is already realized at the real attitude (its envelope form
+        // does both corrections itself); a QP move, planned or shifted, is not
+        if !self.lqr_fallback && (self.settings.tilt_compensation || self.settings.exact_attitude) {
             u = self.realize(x, &u);
         }
         self.last_cmd = u;
@@ -516,6 +521,7 @@ impl Mpc {
     /// `self.plan` holds a new optimal primal vector written in `frame`: make it the
     /// current plan and return its first move.
     fn accept_plan(&mut self, frame: QpFrame) -> Input {
+        self.lqr_fallback = false;
         self.plan_valid = true;
         self.plan_age = 0;
         self.plan_frame = frame;
@@ -618,9 +624,11 @@ impl Mpc {
     /// are finite and within the rotor box.
     fn fallback_move(&mut self, t: f64, x: &State) -> (Input, bool) {
         if self.plan_valid && self.plan_age + 1 < self.qp.layout.horizon {
+            self.lqr_fallback = false;
             self.plan_age += 1;
             (self.planned_move(self.plan_age), true)
         } else {
+            self.lqr_fallback = true;
             self.plan_valid = false;
             (self.lqr_move(t, x), false)
         }
@@ -802,6 +810,7 @@ impl Controller for Mpc {
         }
         self.last_cmd = self.lqr.design().u_hover;
         self.envelope = EnvelopeState::NotRun;
+        self.lqr_fallback = false;
         self.fast.set_active_set(
             core::iter::empty(),
             core::iter::empty::<(usize, usize, bool)>(),
