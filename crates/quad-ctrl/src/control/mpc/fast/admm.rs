@@ -185,7 +185,7 @@ impl Admm {
     /// from zero duals (`resume == false`) or from where the last call stopped. Stops when
     /// the row classification has not changed over three checks (one every ten
     /// iterations), or after `budget` iterations, or when `limit`'s deadline has passed
-    /// (read at every check). Returns the iterations made and whether the deadline passed.
+    /// (read after every iteration). Returns the iterations made and whether the deadline passed.
     pub(crate) fn run(
         &mut self,
         x0: &State,
@@ -268,9 +268,11 @@ impl Admm {
                 if stable >= 3 {
                     return (it, false);
                 }
-                if limit.expired() {
-                    return (it, true);
-                }
+            }
+            // every iteration: a clock read (tens of ns) against an iteration of
+            // O(N nx (nx + nu)) flops (about 25 us at N = 50)
+            if limit.expired() {
+                return (it, true);
             }
         }
         (budget, false)

@@ -4,7 +4,8 @@
 //! One unit of work is one factorization of the active-set solve (the first solve and
 //! every correction), one ADMM iteration, or one Clarabel iteration. The budget is
 //! charged before the work is done, so a step never does more than `max_work` units;
-//! the deadline is read between units and inside the Schur factorization (every 16 rows),
+//! the deadline is read between units, inside the Schur complement's gather and factorization
+//! (every 16 rows) and after every ADMM iteration,
 //! so a step overruns it by at most one unit of the cheap tiers (one Riccati pass or 16
 //! rows of the factorization) or one Clarabel iteration (docs/fastpath.md, "Deadline").
 

@@ -46,27 +46,42 @@ impl FastMpc {
                     self.schur[i * m + j] = -v;
                 }
             }
+            // symmetrize
+            for i in 0..m {
+                for j in 0..i {
+                    let s = 0.5 * (self.schur[i * m + j] + self.schur[j * m + i]);
+                    self.schur[i * m + j] = s;
+                    self.schur[j * m + i] = s;
+                }
+            }
         } else {
-            // entries from the table computed at setup (see `build_schur_table`)
+            // entries from the table computed at setup (see `build_schur_table`), which
+            // is exactly symmetric: the lower triangle, row by row (one table row per
+            // active row, read in order), mirrored. The deadline is read every 16 rows:
+            // at N = 200 the table has 2400^2 entries and m^2 reads of it are the
+            // longest stretch of the step without a check otherwise (measured: up to
+            // 2-3 ms of thread CPU at N = 50 with m near `max_active`).
             let nb = self.n_base();
-            for j in 0..m {
-                let (bj, sj) = self.base_row(&self.active[j]);
-                for i in 0..m {
-                    let (bi, si) = self.base_row(&self.active[i]);
-                    self.schur[i * m + j] = si * sj * self.schur_table[bi * nb + bj];
+            for i in 0..m {
+                self.base[i] = self.base_row(&self.active[i]);
+            }
+            for i in 0..m {
+                if i % 16 == 15 && budget.expired() {
+                    return Err(DeclineReason::Deadline);
+                }
+                let (bi, si) = self.base[i];
+                let row = &self.schur_table[bi * nb..(bi + 1) * nb];
+                for j in 0..=i {
+                    let (bj, sj) = self.base[j];
+                    let v = si * sj * row[bj];
+                    self.schur[i * m + j] = v;
+                    self.schur[j * m + i] = v;
                 }
             }
         }
-        // Symmetrize, then factor. A row that depends linearly on earlier ones (a state
-        // bound fixed by rotor bounds that are already active) has a zero pivot: drop it from the
+        // Factor. A row that depends linearly on earlier ones (a state bound fixed by
+        // rotor bounds that are already active) has a zero pivot: drop it from the
         // active set (it holds with the others, or the KKT check adds it back) and refactor.
-        for i in 0..m {
-            for j in 0..i {
-                let s = 0.5 * (self.schur[i * m + j] + self.schur[j * m + i]);
-                self.schur[i * m + j] = s;
-                self.schur[j * m + i] = s;
-            }
-        }
         // One factorization that skips dependent rows (zero pivot): a state bound fixed by
         // active rotor bounds is dropped and remembered; if the plan then violates it,
         // the soft bound is relaxed (its penalty is active) rather than added back (see

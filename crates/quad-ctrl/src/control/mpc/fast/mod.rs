@@ -133,6 +133,8 @@ pub struct FastMpc {
     lambda: Vec<f64>,
     schur: Vec<f64>,
     schur_work: Vec<f64>,
+    /// Table row and sign of each active row (the Schur gather's index).
+    base: Vec<(usize, f64)>,
     keep: Vec<bool>,
     rhs: Vec<f64>,
     overflow: bool,
@@ -296,6 +298,7 @@ impl FastMpc {
             lambda: vec![0.0; m],
             schur: vec![0.0; m * m],
             schur_work: vec![0.0; m * m],
+            base: vec![(0, 0.0); m],
             keep: vec![true; m],
             rhs: vec![0.0; m],
             overflow: false,
