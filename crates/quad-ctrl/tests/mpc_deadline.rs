@@ -188,6 +188,46 @@ fn clarabel_gets_the_time_left() {
 }
 
 #[test]
+fn clarabel_is_not_started_when_less_time_is_left_than_its_fastest_solve() {
+    // Clarabel only, N = 50: an unlimited solve records the fastest finished solve;
+    // with a deadline of a tenth of it the next step does not call Clarabel at all
+    // (it could only stop at the deadline without a plan, late by its start) and
+    // answers `deadline` with the shifted plan; with the deadline lifted again it
+    // solves.
+    let x = hard_state();
+    let mut m = mpc(MpcSettings {
+        horizon: 50,
+        fast_path: false,
+        ..MpcSettings::default()
+    });
+    assert_eq!(m.clarabel_fastest_solve(), None);
+    m.control(0.0, &x).unwrap();
+    assert_eq!(m.last_status(), MpcStatus::Solved);
+    let fastest = m.clarabel_fastest_solve().expect("one finished solve");
+    assert!(fastest > 0.0 && fastest.is_finite());
+    let (lo, hi) = m.thrust_bounds();
+    let next = m.planned_input(1).unwrap().map(|v| v.clamp(lo, hi));
+    m.set_deadline(0.1 * fastest).unwrap();
+    let calls = m.path_counts().clarabel;
+    let u = m.control(0.02, &x).unwrap();
+    assert_eq!(m.last_status(), MpcStatus::Deadline);
+    assert_eq!(m.path_counts().clarabel, calls, "Clarabel was started");
+    assert_eq!(m.status_counts().time_limit, 0);
+    assert_eq!(m.qp_move(), Some(next), "the shifted plan");
+    assert!(in_box(&m, &u));
+    m.set_deadline(f64::INFINITY).unwrap();
+    m.control(0.04, &x).unwrap();
+    assert_eq!(m.last_status(), MpcStatus::Solved);
+    assert_eq!(m.path_counts().clarabel, calls + 1);
+    // bad values are refused, naming the setting, and the deadline stays
+    for bad in [f64::NAN, 0.0, -1e-3] {
+        let e = m.set_deadline(bad).unwrap_err().to_string();
+        assert!(e.contains("deadline"), "{e}");
+    }
+    assert_eq!(m.settings().deadline, f64::INFINITY);
+}
+
+#[test]
 fn out_of_budget_after_a_solved_step_applies_the_shifted_plan() {
     // A hover step is certified by the unconstrained plan (no work counted); the hard
     // step after it needs Clarabel, which a budget of 1 unit cannot pay for: the plan of

@@ -337,7 +337,11 @@ impl Mpc {
         } else {
             f64::INFINITY
         };
-        if time_left <= 0.0 {
+        // A solve that cannot finish in the time left is not started: it could only stop
+        // at the deadline without a plan, overrunning it by its start (two KKT
+        // factorizations, about 3 ms at N = 200 measured on the recorded hard states)
+        // or an iteration. "Cannot" is judged by the fastest solve that finished so far.
+        if time_left <= 0.0 || self.qp.fastest_solve().is_some_and(|f| time_left < f) {
             return Ok(self.out_of_budget(t, x, start, Exhausted::Deadline));
         }
         let iter_left = u32::try_from(budget.work_left()).unwrap_or(u32::MAX);
@@ -679,6 +683,25 @@ impl Mpc {
     /// Step counters since construction or reset.
     pub fn status_counts(&self) -> StatusCounts {
         self.counts
+    }
+
+    /// Change [`MpcSettings::deadline`] between steps (s; infinity for none), for a
+    /// flight stack whose time per step changes in flight. Validated as in
+    /// [`MpcSettings::validate`]: NaN, 0 or negative is
+    /// [`CtrlError::InvalidSetting`] naming `deadline`, and the old value stays.
+    pub fn set_deadline(&mut self, deadline: f64) -> Result<(), CtrlError> {
+        let mut s = self.settings;
+        s.deadline = deadline;
+        s.validate()?;
+        self.settings.deadline = deadline;
+        Ok(())
+    }
+
+    /// Wall-clock time of the fastest Clarabel solve of this MPC that finished (s),
+    /// `None` before one. With a deadline, Clarabel is not started when less time is
+    /// left than this (the step answers with status [`MpcStatus::Deadline`] at once).
+    pub fn clarabel_fastest_solve(&self) -> Option<f64> {
+        self.qp.fastest_solve()
     }
 
     /// The settings.

@@ -29,6 +29,7 @@ use clarabel::solver::{
 use quad_dyn::{MatA, MatB, NU, NX};
 use std::sync::atomic::{AtomicU32, AtomicU64, AtomicU8, Ordering};
 use std::sync::Arc;
+use std::time::Instant;
 
 use super::settings::{MpcSettings, StateRows, VzBound};
 
@@ -161,6 +162,8 @@ pub(crate) struct ClarabelQp {
     /// The per-solve time and iteration limit, read by Clarabel's termination callback
     /// (changing Clarabel's settings per solve would clone them, which allocates).
     limit: Arc<SolveLimit>,
+    /// Wall-clock time of the fastest solve that ended `Solved` (s; infinity before one).
+    fastest_solve: f64,
 }
 
 /// The limit of one Clarabel solve, shared with its termination callback.
@@ -338,6 +341,7 @@ impl ClarabelQp {
             b,
             solver,
             limit,
+            fastest_solve: f64::INFINITY,
         })
     }
 
@@ -349,13 +353,24 @@ impl ClarabelQp {
             .store(time.to_bits(), Ordering::Relaxed);
         self.limit.max_iter.store(max_iter, Ordering::Relaxed);
         self.limit.hit.store(0, Ordering::Relaxed);
+        let start = Instant::now();
         let status = self.solve();
+        if status == SolverStatus::Solved {
+            self.fastest_solve = self.fastest_solve.min(start.elapsed().as_secs_f64());
+        }
         let hit = match (status, self.limit.hit.load(Ordering::Relaxed)) {
             (SolverStatus::CallbackTerminated, 1) => LimitHit::Time,
             (SolverStatus::CallbackTerminated, 2) => LimitHit::Iterations,
             _ => LimitHit::None,
         };
         (status, hit)
+    }
+
+    /// Wall-clock time of the fastest solve so far that ended `Solved` (s), `None`
+    /// before the first: a lower bound, as far as observed, on the time a solve that
+    /// finishes takes on this machine and problem.
+    pub fn fastest_solve(&self) -> Option<f64> {
+        self.fastest_solve.is_finite().then_some(self.fastest_solve)
     }
 
     /// Push the current `q` and `b` into the solver and solve. Allocation-free on our side.
