@@ -3,6 +3,8 @@
 //! ```text
 //! cargo run --release --example record_hard_states -- record [seconds] [random]
 //! cargo run --release --example record_hard_states -- measure [N ...]
+//! cargo run --release --example record_hard_states -- compare [N ...] [--control-only] [--no-ipm]
+//! cargo run --release --example record_hard_states -- deadline [N:ms ...]
 //! ```
 //!
 //! `record` flies, for each horizon N = 50, 100, 200, the named corner starts of the
@@ -18,10 +20,16 @@
 //! state constraints), warm (a reset MPC at the start of each flight, then its states in
 //! order, as in flight); the fast path also cold (a reset before every state) and on
 //! control constraints only. It prints per-state median / p99 / worst step time
-//! (`Mpc::control`; the thread's CPU time from `/proc/thread-self/schedstat`, which
+//! (`Mpc::control`; the thread's CPU time, `CLOCK_THREAD_CPUTIME_ID`, which
 //! leaves out the time the thread waited for a core on a loaded machine; wall-clock
 //! `Instant` where that file is missing), path counts, Clarabel's iterations
 //! per call (deterministic: a machine-independent measure of the work) and fallbacks.
+//!
+//! `compare` replays them through the fast path and Clarabel alone side by side, per
+//! solve path. `deadline` replays them warm with `MpcSettings::deadline` (default
+//! 2 / 4 / 8 ms at N = 50 / 100 / 200, the hard-real-time issue's targets) beside an
+//! MPC without one: wall-clock step times, the worst overrun, the steps that certified
+//! in time and their first-move difference to the unlimited MPC.
 
 #[path = "../benches/data/hard_states.rs"]
 mod hard_states;
@@ -258,7 +266,7 @@ fn compare(horizons: &[usize], state_constraints: bool, ipm_max_iter: usize) -> 
                 ..settings
             },
         )?;
-        // wall clock: run this on an idle machine (the thread clock ticks in jiffies here)
+        // wall clock: run this on an idle machine
         let mut clock: Option<hard_states::ThreadClock> = None;
         let mut declined: std::collections::BTreeMap<String, u64> = Default::default();
         let mut by_path: std::collections::BTreeMap<&str, (Vec<f64>, f64, Vec<usize>)> =
@@ -332,6 +340,97 @@ fn compare(horizons: &[usize], state_constraints: bool, ipm_max_iter: usize) -> 
     Ok(())
 }
 
+/// Replay the flights warm with `deadline` set (wall clock), beside an MPC without one
+/// on the same states: per-state median / p99 / worst step time, the worst overrun of
+/// the deadline, how many steps certified a plan in time, and the largest first-move
+/// difference of those to the unlimited MPC's.
+fn deadline(runs: &[(usize, f64)]) -> Res<()> {
+    println!("| N | deadline (ms) | states | wall: median / p99 / worst (ms) | wall: worst overrun (ms) | thread CPU: median / p99 / worst (ms) | CPU: worst overrun (ms) | solved in time (unlimited MPC within the deadline) | status deadline | other fallbacks | max first-move difference of the solved to the unlimited MPC (N) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    for &(n, ms) in runs {
+        let data = hard_states::load(n)?;
+        let model = Quadrotor::new(quad_ctrl::sim::Scenario::s1().params)?;
+        let settings = MpcSettings {
+            horizon: n,
+            ..MpcSettings::default()
+        };
+        let mut limited = Mpc::new(
+            model,
+            data.reference,
+            MpcSettings {
+                deadline: ms * 1e-3,
+                ..settings
+            },
+        )?;
+        let mut exact = Mpc::new(model, data.reference, settings)?;
+        let mut times = Vec::with_capacity(data.len());
+        let mut cpu = Vec::with_capacity(data.len());
+        let mut clock = hard_states::ThreadClock::new();
+        let mut err: f64 = 0.0;
+        let mut statuses: std::collections::BTreeMap<&str, u64> = Default::default();
+        let mut unlimited_in_time = 0;
+        for f in &data.flights {
+            limited.reset();
+            exact.reset();
+            for (t, x) in &f.states {
+                let start = Instant::now();
+                let u = match clock.as_mut() {
+                    Some(c) => {
+                        let (dt, u) = c.time(|| limited.control(*t, x));
+                        cpu.push(dt);
+                        u
+                    }
+                    None => limited.control(*t, x),
+                }?;
+                times.push(start.elapsed().as_secs_f64());
+                let (lo, hi) = limited.thrust_bounds();
+                if !u.iter().all(|v| v.is_finite() && *v >= lo && *v <= hi) {
+                    return Err(format!("command {u} outside the rotor box").into());
+                }
+                let start = Instant::now();
+                exact.control(*t, x)?;
+                if start.elapsed().as_secs_f64() <= ms * 1e-3 {
+                    unlimited_in_time += 1;
+                }
+                *statuses.entry(limited.last_status().as_str()).or_default() += 1;
+                if std::env::var("DEADLINE_DEBUG").is_ok() {
+                    eprintln!(
+                        "{t:.2} {:.3} {} {:?} {:?} exact {:?} {:?}",
+                        cpu.last().copied().unwrap_or(0.0) * 1e3,
+                        limited.last_status().as_str(),
+                        limited.last_path(),
+                        limited.last_fast_outcome(),
+                        exact.last_path(),
+                        exact.last_fast_outcome()
+                    );
+                }
+                if limited.last_status().as_str() == "solved" {
+                    if let (Some(a), Some(b)) = (limited.qp_move(), exact.qp_move()) {
+                        err = err.max((a - b).amax());
+                    }
+                }
+            }
+        }
+        let count = |k: &str| statuses.get(k).copied().unwrap_or(0);
+        let (med, p99, worst) = stats(&mut times);
+        let cpu_stats = if cpu.len() == times.len() {
+            let (m, p, w) = stats(&mut cpu);
+            format!("{m:.3} / {p:.3} / {w:.3} | {:.3}", (w - ms).max(0.0))
+        } else {
+            "- | -".to_string()
+        };
+        println!(
+            "| {n} | {ms} | {} | {med:.3} / {p99:.3} / {worst:.3} | {:.3} | {cpu_stats} | {} ({unlimited_in_time}) | {} | {} | {err:.2e} |",
+            times.len(),
+            (worst - ms).max(0.0),
+            count("solved"),
+            count("deadline"),
+            times.len() as u64 - count("solved") - count("deadline")
+        );
+    }
+    Ok(())
+}
+
 fn main() -> Res<()> {
     let args: Vec<String> = std::env::args().collect();
     match args.get(1).map(String::as_str) {
@@ -357,8 +456,19 @@ fn main() -> Res<()> {
                 .collect::<Result<_, _>>()?;
             compare(if hs.is_empty() { &HORIZONS } else { &hs }, !control_only, ipm)
         }
+        Some("deadline") => {
+            let mut runs = Vec::new();
+            for a in &args[2..] {
+                let (n, ms) = a.split_once(':').ok_or("deadline runs are N:ms, e.g. 50:2")?;
+                runs.push((n.parse()?, ms.parse()?));
+            }
+            if runs.is_empty() {
+                runs = vec![(50, 2.0), (100, 4.0), (200, 8.0)];
+            }
+            deadline(&runs)
+        }
         _ => Err(
-            "usage: record_hard_states record [seconds] [random] | measure [N ...] | compare [N ...] [--control-only] [--no-ipm]"
+            "usage: record_hard_states record [seconds] [random] | measure [N ...] | compare [N ...] [--control-only] [--no-ipm] | deadline [N:ms ...]"
                 .into(),
         ),
     }

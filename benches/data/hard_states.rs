@@ -101,27 +101,47 @@ pub fn load(n: usize) -> std::io::Result<HardStates> {
     Ok(parse(&std::fs::read_to_string(path(n))?))
 }
 
-/// CPU time of the calling thread (ns), from `/proc/thread-self/schedstat` (Linux): on a
-/// shared machine, the time the thread ran, without the time it waited for a core
-/// (wall-clock `Instant` includes that, and at load averages of 10+ on 2 cores it
-/// dominates). Read with one `pread` into a fixed buffer (no allocation).
+/// CPU time of the calling thread (ns), `clock_gettime(CLOCK_THREAD_CPUTIME_ID)`
+/// (Linux): on a shared machine, the time the thread ran, without the time it waited for
+/// a core (wall-clock `Instant` includes that, and at load averages of 10+ on 2 cores it
+/// dominates). Nanosecond resolution: the scheduler's runtime of the running thread
+/// (`/proc/thread-self/schedstat`, used before, ticks in jiffies on this machine: 4 ms
+/// steps, which made per-state medians of fast steps read 0).
 pub struct ThreadClock {
-    file: std::fs::File,
-    buf: [u8; 128],
     /// The clock's own cost per reading pair (ns), subtracted by [`ThreadClock::time`].
     overhead: u64,
 }
 
+#[cfg(target_os = "linux")]
+fn thread_cpu_ns() -> Option<u64> {
+    #[repr(C)]
+    struct Timespec {
+        tv_sec: i64,
+        tv_nsec: i64,
+    }
+    extern "C" {
+        fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
+    }
+    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+    let mut ts = Timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec for the duration of the call.
+    let rc = unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    (rc == 0).then(|| ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64)
+}
+
+#[cfg(not(target_os = "linux"))]
+fn thread_cpu_ns() -> Option<u64> {
+    None
+}
+
 impl ThreadClock {
-    /// Open the clock (`None` when `/proc/thread-self/schedstat` cannot be read); it
-    /// belongs to the thread that opens it.
+    /// The clock (`None` when the thread CPU clock cannot be read); it measures the
+    /// thread that reads it.
     pub fn new() -> Option<Self> {
-        let file = std::fs::File::open("/proc/thread-self/schedstat").ok()?;
-        let mut c = Self {
-            file,
-            buf: [0; 128],
-            overhead: 0,
-        };
+        let mut c = Self { overhead: 0 };
         c.now()?;
         let mut pairs: Vec<u64> = (0..200)
             .filter_map(|_| {
@@ -137,10 +157,7 @@ impl ThreadClock {
 
     /// CPU time of this thread so far (ns).
     pub fn now(&mut self) -> Option<u64> {
-        use std::os::unix::fs::FileExt;
-        let n = self.file.read_at(&mut self.buf, 0).ok()?;
-        let text = std::str::from_utf8(&self.buf[..n]).ok()?;
-        text.split_whitespace().next()?.parse().ok()
+        thread_cpu_ns()
     }
 
     /// CPU time of `f` (s), the clock's own cost subtracted, and its result.
