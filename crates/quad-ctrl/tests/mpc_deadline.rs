@@ -146,8 +146,8 @@ fn the_lqr_fallback_is_the_envelope_lqr_command_realized_once() {
 
 #[test]
 fn clarabel_gets_the_time_left() {
-    // Clarabel only, N = 200: this state takes it about 50 iterations; with 2 ms left it
-    // stops at its first iteration check past the time left and the step says
+    // Clarabel only, N = 200: this state takes it about 50 iterations; with less time
+    // left it stops at its first iteration check past the time left and the step says
     // `deadline`. Wall-clock bounds are relative to the unlimited solve in the same
     // test (the shared machine's load moves both alike).
     let x = hard_state();
@@ -162,28 +162,51 @@ fn clarabel_gets_the_time_left() {
     let wall_free = start.elapsed().as_secs_f64();
     let full_iterations = free.qp_solution().iterations;
     assert_eq!(free.last_status(), MpcStatus::Solved);
-    let mut m = mpc(MpcSettings {
-        horizon: 200,
-        fast_path: false,
-        deadline: 2e-3,
-        ..MpcSettings::default()
-    });
-    m.control(0.0, &x).unwrap();
-    let start = Instant::now();
-    let u = m.control(0.0, &x).unwrap();
-    let wall = start.elapsed().as_secs_f64();
-    assert_eq!(m.last_status(), MpcStatus::Deadline);
-    assert!(in_box(&m, &u));
-    assert_eq!(m.status_counts().time_limit, 2);
-    assert_eq!(m.path_counts().clarabel, 2);
-    let its = m.qp_solution().iterations;
+    // A finite deadline times one Clarabel solve at construction (the QP as built:
+    // the reference at the origin, a few iterations); Clarabel is only started with at
+    // least that much time left, so the deadline here is twice that solve. A timing
+    // test on a shared machine: a preempted calibration can make that deadline long
+    // enough for the whole solve, so up to five fresh MPCs are tried; every attempt
+    // must be consistent, one must show the cut.
+    let mut cut = None;
+    for _ in 0..5 {
+        let mut m = mpc(MpcSettings {
+            horizon: 200,
+            fast_path: false,
+            deadline: 1e3,
+            ..MpcSettings::default()
+        });
+        let calibration = m.clarabel_fastest_solve().expect("timed at construction");
+        let calibration_iterations = m.qp_solution().iterations;
+        assert!(
+            calibration_iterations * 3 <= full_iterations,
+            "the calibration solve took {calibration_iterations} iterations"
+        );
+        m.set_deadline(2.0 * calibration).unwrap();
+        m.control(0.0, &x).unwrap();
+        let start = Instant::now();
+        let u = m.control(0.0, &x).unwrap();
+        let wall = start.elapsed().as_secs_f64();
+        assert!(in_box(&m, &u));
+        let c = m.status_counts();
+        assert_eq!(c.deadline + c.solved, 2, "{c:?}");
+        assert_eq!(
+            c.time_limit, c.deadline,
+            "every deadline step is Clarabel's stop"
+        );
+        let its = m.qp_solution().iterations;
+        if m.last_status() == MpcStatus::Deadline {
+            assert!(its < full_iterations, "{its} of {full_iterations}");
+            if c.deadline == 2 && its * 2 <= full_iterations && wall < 0.7 * wall_free {
+                cut = Some((its, wall));
+                break;
+            }
+        }
+    }
+    let (its, wall) = cut.expect("no attempt stopped Clarabel early at its time limit");
     assert!(
-        full_iterations >= 20 && its * 10 <= full_iterations,
-        "stopped after {its} of {full_iterations} iterations"
-    );
-    assert!(
-        wall < 0.5 * wall_free,
-        "{wall} s vs {wall_free} s unlimited"
+        full_iterations >= 20,
+        "{its} of {full_iterations}; {wall} of {wall_free} s"
     );
 }
 

@@ -202,7 +202,7 @@ impl Mpc {
             &settings.state_rows(),
             settings.fast,
         )?;
-        Ok(Self {
+        let mut mpc = Self {
             settings,
             model,
             lqr: Lqr::from_design(
@@ -240,7 +240,21 @@ impl Mpc {
             last_cmd: model.hover_input(),
             envelope: EnvelopeState::NotRun,
             lqr_fallback: false,
-        })
+        };
+        mpc.calibrate_clarabel();
+        Ok(mpc)
+    }
+
+    /// With a deadline and no Clarabel timing yet, one Clarabel solve of the QP as
+    /// built (the reference at the origin), so that the first step that needs Clarabel
+    /// knows whether it can finish in the time left (see [`Mpc::clarabel_fastest_solve`]);
+    /// without it the first such step would start a solve that overruns the deadline by
+    /// its start (measured: 4 ms at N = 200). Nothing else of the MPC changes (Clarabel
+    /// keeps no iterate between solves).
+    fn calibrate_clarabel(&mut self) {
+        if self.settings.deadline.is_finite() && self.qp.shortest_possible_solve() == 0.0 {
+            let _ = self.qp.solve_within(f64::INFINITY, u32::MAX);
+        }
     }
 
     /// Compute the command for state `x` at time `t` (s). Same as [`Controller::step`]
@@ -338,10 +352,12 @@ impl Mpc {
             f64::INFINITY
         };
         // A solve that cannot finish in the time left is not started: it could only stop
-        // at the deadline without a plan, overrunning it by its start (two KKT
-        // factorizations, about 3 ms at N = 200 measured on the recorded hard states)
-        // or an iteration. "Cannot" is judged by the fastest solve that finished so far.
-        if time_left <= 0.0 || self.qp.fastest_solve().is_some_and(|f| time_left < f) {
+        // at the deadline without a plan, overrunning it by its start (equilibration,
+        // the KKT factorization and the starting point: up to 4.6 ms of thread CPU at
+        // N = 200 on the recorded hard states under an 8 ms deadline) or an iteration.
+        // "Cannot" is judged by the fastest solve that finished so far, else by the
+        // fastest start.
+        if time_left <= 0.0 || time_left < self.qp.shortest_possible_solve() {
             return Ok(self.out_of_budget(t, x, start, Exhausted::Deadline));
         }
         let iter_left = u32::try_from(budget.work_left()).unwrap_or(u32::MAX);
@@ -694,12 +710,15 @@ impl Mpc {
         s.deadline = deadline;
         s.validate()?;
         self.settings.deadline = deadline;
+        self.calibrate_clarabel();
         Ok(())
     }
 
     /// Wall-clock time of the fastest Clarabel solve of this MPC that finished (s),
     /// `None` before one. With a deadline, Clarabel is not started when less time is
-    /// left than this (the step answers with status [`MpcStatus::Deadline`] at once).
+    /// left than this (the step answers with status [`MpcStatus::Deadline`] at once);
+    /// before a solve finished, than the fastest time a call took to its first
+    /// iteration.
     pub fn clarabel_fastest_solve(&self) -> Option<f64> {
         self.qp.fastest_solve()
     }

@@ -164,6 +164,10 @@ pub(crate) struct ClarabelQp {
     limit: Arc<SolveLimit>,
     /// Wall-clock time of the fastest solve that ended `Solved` (s; infinity before one).
     fastest_solve: f64,
+    /// Fastest start observed (s; infinity before one): the time from the start of a
+    /// solve to its first iteration check (equilibration, the KKT factorization and
+    /// the starting point), which no solve can skip.
+    fastest_start: f64,
 }
 
 /// The limit of one Clarabel solve, shared with its termination callback.
@@ -175,6 +179,9 @@ struct SolveLimit {
     max_iter: AtomicU32,
     /// Which limit stopped the solve: 0 none, 1 time, 2 iterations.
     hit: AtomicU8,
+    /// Time of the first iteration check of the current solve (s, `f64` bits;
+    /// infinity until it happens).
+    start_bits: AtomicU64,
 }
 
 /// Which limit of [`ClarabelQp::solve_within`] stopped Clarabel.
@@ -315,9 +322,15 @@ impl ClarabelQp {
             time_bits: AtomicU64::new(f64::INFINITY.to_bits()),
             max_iter: AtomicU32::new(u32::MAX),
             hit: AtomicU8::new(0),
+            start_bits: AtomicU64::new(f64::INFINITY.to_bits()),
         });
         let shared = Arc::clone(&limit);
         solver.set_termination_callback(move |info: &DefaultInfo<f64>| {
+            if info.iterations == 0 {
+                shared
+                    .start_bits
+                    .store(info.solve_time.to_bits(), Ordering::Relaxed);
+            }
             if info.solve_time > f64::from_bits(shared.time_bits.load(Ordering::Relaxed)) {
                 shared.hit.store(1, Ordering::Relaxed);
                 true
@@ -342,6 +355,7 @@ impl ClarabelQp {
             solver,
             limit,
             fastest_solve: f64::INFINITY,
+            fastest_start: f64::INFINITY,
         })
     }
 
@@ -353,11 +367,16 @@ impl ClarabelQp {
             .store(time.to_bits(), Ordering::Relaxed);
         self.limit.max_iter.store(max_iter, Ordering::Relaxed);
         self.limit.hit.store(0, Ordering::Relaxed);
+        self.limit
+            .start_bits
+            .store(f64::INFINITY.to_bits(), Ordering::Relaxed);
         let start = Instant::now();
         let status = self.solve();
         if status == SolverStatus::Solved {
             self.fastest_solve = self.fastest_solve.min(start.elapsed().as_secs_f64());
         }
+        let started = f64::from_bits(self.limit.start_bits.load(Ordering::Relaxed));
+        self.fastest_start = self.fastest_start.min(started);
         let hit = match (status, self.limit.hit.load(Ordering::Relaxed)) {
             (SolverStatus::CallbackTerminated, 1) => LimitHit::Time,
             (SolverStatus::CallbackTerminated, 2) => LimitHit::Iterations,
@@ -371,6 +390,19 @@ impl ClarabelQp {
     /// finishes takes on this machine and problem.
     pub fn fastest_solve(&self) -> Option<f64> {
         self.fastest_solve.is_finite().then_some(self.fastest_solve)
+    }
+
+    /// The shortest time a solve needs to finish, as far as observed (s; 0 before any
+    /// call): the fastest finished solve, else the fastest start (a solve that never
+    /// finished still had to start).
+    pub fn shortest_possible_solve(&self) -> f64 {
+        if self.fastest_solve.is_finite() {
+            self.fastest_solve
+        } else if self.fastest_start.is_finite() {
+            self.fastest_start
+        } else {
+            0.0
+        }
     }
 
     /// Push the current `q` and `b` into the solver and solve. Allocation-free on our side.
