@@ -220,8 +220,7 @@ fn vz_outside_box_soft_feasible_hard_falls_back() {
     assert_eq!(u, hard.lqr_move(0.0, &x));
 }
 
-/// After a solved step, a failed one applies move 1 of the previous plan, corrected by
-/// the LQR gain on the deviation from its predicted state.
+/// After a solved step, a failed one applies move 1 of the previous plan.
 #[test]
 fn failed_solve_applies_shifted_plan() {
     let m = model();
@@ -237,26 +236,15 @@ fn failed_solve_applies_shifted_plan() {
     .unwrap();
     mpc.control(0.0, &State::zeros()).unwrap();
     assert_eq!(mpc.last_status(), MpcStatus::Solved);
+    let plan1 = mpc.planned_input(1).unwrap();
+    let plan2 = mpc.planned_input(2).unwrap();
     let mut bad = State::zeros();
     bad[5] = -6.0;
-    // move k of the plan with the LQR gain on the deviation from its predicted state
-    // (in the plan's frame), saturated to the rotor box
-    let (lo, hi) = mpc.thrust_bounds();
-    let frame = mpc.last_frame();
-    let (_, gain) = mpc.terminal_weight_and_gain();
-    let gain = *gain;
-    let corrected = |k: usize, mpc: &Mpc| {
-        let e = frame.state_in(&bad) - frame.state_in(&mpc.predicted_state(k).unwrap());
-        (mpc.planned_input(k).unwrap() - gain * e).map(|v| v.clamp(lo, hi))
-    };
-    let (want1, want2) = (corrected(1, &mpc), corrected(2, &mpc));
-    mpc.control(0.02, &bad).unwrap();
+    let u1 = mpc.control(0.02, &bad).unwrap();
     assert_eq!(mpc.last_status(), MpcStatus::FallbackShifted);
-    let u1 = mpc.qp_move().unwrap();
-    mpc.control(0.04, &bad).unwrap();
+    let u2 = mpc.control(0.04, &bad).unwrap();
     assert_eq!(mpc.last_status(), MpcStatus::FallbackShifted);
-    let u2 = mpc.qp_move().unwrap();
-    assert!(inf_norm(&(u1 - want1)) < 1e-9 && inf_norm(&(u2 - want2)) < 1e-9);
+    assert!(inf_norm(&(u1 - plan1)) < 1e-7 && inf_norm(&(u2 - plan2)) < 1e-7);
     let c = mpc.status_counts();
     assert_eq!(
         (c.solved, c.fallback_shifted, c.fallback_lqr, c.infeasible),

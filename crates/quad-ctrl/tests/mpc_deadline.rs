@@ -215,8 +215,8 @@ fn clarabel_is_not_started_when_less_time_is_left_than_its_fastest_solve() {
     // Clarabel only, N = 50: an unlimited solve records the fastest finished solve;
     // with a deadline of a tenth of it the next step does not call Clarabel at all
     // (it could only stop at the deadline without a plan, late by its start) and
-    // answers `deadline` with the shifted plan (corrected; tested below); with the
-    // deadline lifted again it solves.
+    // answers `deadline` with the shifted plan; with the deadline lifted again it
+    // solves.
     let x = hard_state();
     let mut m = mpc(MpcSettings {
         horizon: 50,
@@ -228,13 +228,15 @@ fn clarabel_is_not_started_when_less_time_is_left_than_its_fastest_solve() {
     assert_eq!(m.last_status(), MpcStatus::Solved);
     let fastest = m.clarabel_fastest_solve().expect("one finished solve");
     assert!(fastest > 0.0 && fastest.is_finite());
+    let (lo, hi) = m.thrust_bounds();
+    let next = m.planned_input(1).unwrap().map(|v| v.clamp(lo, hi));
     m.set_deadline(0.1 * fastest).unwrap();
     let calls = m.path_counts().clarabel;
     let u = m.control(0.02, &x).unwrap();
     assert_eq!(m.last_status(), MpcStatus::Deadline);
     assert_eq!(m.path_counts().clarabel, calls, "Clarabel was started");
     assert_eq!(m.status_counts().time_limit, 0);
-    assert!(m.qp_move().is_some(), "the shifted plan");
+    assert_eq!(m.qp_move(), Some(next), "the shifted plan");
     assert!(in_box(&m, &u));
     m.set_deadline(f64::INFINITY).unwrap();
     m.control(0.04, &x).unwrap();
@@ -249,60 +251,10 @@ fn clarabel_is_not_started_when_less_time_is_left_than_its_fastest_solve() {
 }
 
 #[test]
-fn the_corrected_shifted_plan_is_the_fresh_solution_where_no_constraint_is_active() {
-    // Near hover no row is active, and the unconstrained QP with the DARE terminal
-    // cost moves -K x_0 whatever the horizon: so the shifted plan corrected by the LQR
-    // gain on the deviation from its predicted state is the QP's solution at the new
-    // state. Checked against Clarabel solving that QP (no fast path), with the
-    // deviation in every state but the yaw (the heading frame turns with the yaw).
-    let hover = reference().sample(0.0).state();
-    // (the report's weights are stiff: 0.3 m off already saturates rotors at the
-    // first move, so the offsets here are centimetres)
-    let mut x0 = hover;
-    x0[0] += 0.01;
-    x0[1] -= 0.008;
-    x0[2] += 0.005;
-    x0[3] = 0.005;
-    let delta = State::from_column_slice(&[
-        0.004, -0.003, 0.002, 0.002, -0.003, 0.001, 0.001, -0.001, 0.0, 0.002, -0.002, 0.0,
-    ]);
-    let settings = MpcSettings {
-        horizon: 50,
-        fast_path: false,
-        ..MpcSettings::default()
-    };
-    let (mut fresh, mut fallback) = (mpc(settings), mpc(settings));
-    fresh.control(0.0, &x0).unwrap();
-    fallback.control(0.0, &x0).unwrap();
-    assert_eq!(fallback.last_status(), MpcStatus::Solved);
-    let x1 = fallback.predicted_state(1).unwrap() + delta;
-    let open_loop = fallback.planned_input(1).unwrap();
-    fallback.set_deadline(1e-9).unwrap();
-    fallback.control(0.02, &x1).unwrap();
-    assert_eq!(fallback.last_status(), MpcStatus::Deadline);
-    fresh.control(0.02, &x1).unwrap();
-    assert_eq!(fresh.last_status(), MpcStatus::Solved);
-    let (a, b) = (fresh.qp_move().unwrap(), fallback.qp_move().unwrap());
-    let (lo, hi) = fresh.thrust_bounds();
-    assert!(
-        a.iter().all(|v| *v > lo + 0.1 && *v < hi - 0.1),
-        "a rotor bound is active: {a}"
-    );
-    let err = (a - b).amax();
-    assert!(
-        err <= 1e-6,
-        "corrected shifted plan {b} vs solution {a}: {err} N"
-    );
-    // the open-loop shifted plan is not (the test can tell the two apart)
-    let open_err = (a - open_loop).amax();
-    assert!(open_err > 1e3 * err.max(1e-9), "open loop {open_err} N");
-}
-
-#[test]
 fn out_of_budget_after_a_solved_step_applies_the_shifted_plan() {
     // A hover step is certified by the unconstrained plan (no work counted); the hard
     // step after it needs Clarabel, which a budget of 1 unit cannot pay for: the plan of
-    // the hover step, shifted by one step and corrected by the LQR gain, is applied.
+    // the hover step, shifted by one step, is applied.
     let hover = reference().sample(0.0).state();
     let mut m = mpc(MpcSettings {
         horizon: 50,
@@ -312,18 +264,10 @@ fn out_of_budget_after_a_solved_step_applies_the_shifted_plan() {
     m.control(0.0, &hover).unwrap();
     assert_eq!(m.last_status(), MpcStatus::Solved);
     let (lo, hi) = m.thrust_bounds();
-    // the plan's move at its step 1 with the LQR gain on the deviation from its
-    // predicted state x_1, in the plan's frame, saturated to the rotor box
-    let frame = m.last_frame();
-    let x = hard_state();
-    let (_, k) = m.terminal_weight_and_gain();
-    let e = frame.state_in(&x) - frame.state_in(&m.predicted_state(1).unwrap());
-    let next = (m.planned_input(1).unwrap() - k * e).map(|v| v.clamp(lo, hi));
-    m.control(0.02, &x).unwrap();
+    let next = m.planned_input(1).unwrap().map(|v| v.clamp(lo, hi));
+    m.control(0.02, &hard_state()).unwrap();
     assert_eq!(m.last_status(), MpcStatus::WorkBudget);
-    let got = m.qp_move().unwrap();
-    assert!((got - next).amax() <= 1e-9, "{got} vs {next}");
-    assert!(in_box(&m, &got));
+    assert_eq!(m.qp_move(), Some(next));
     // and a budget that is not exhausted changes nothing
     let x = hard_state();
     let mut free = mpc(MpcSettings::default());

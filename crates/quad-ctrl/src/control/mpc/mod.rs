@@ -20,7 +20,7 @@
 //! * Offset-free option ([`MpcSettings::offset_free`]): a constant external force, the
 //!   wind UKF's estimate, held over the horizon in the prediction (`docs/mpc.md`).
 //! * Failure handling: on any solver status other than `Solved` the shifted previous plan
-//!   is applied (with the LQR gain on the deviation from its predicted state), or, when none is left, the LQR move saturated to the rotor limits. The
+//!   is applied, or, when none is left, the LQR move saturated to the rotor limits. The
 //!   command is always finite. [`Mpc::status_counts`] tells which happened how often.
 //!
 //! Allocation: our code allocates nothing per step; Clarabel 0.11.1 itself makes a small
@@ -131,9 +131,6 @@ pub struct Mpc {
     envelope: EnvelopeState,
     /// The last command is the LQR fallback's, already realized at the real attitude.
     lqr_fallback: bool,
-    /// The QP-level move of the last step with a plan (N, in the rotor box): the plan's
-    /// first move, or the shifted plan's corrected move ([`Mpc::qp_move`]).
-    move_now: Input,
 }
 
 impl std::fmt::Debug for Mpc {
@@ -243,7 +240,6 @@ impl Mpc {
             last_cmd: model.hover_input(),
             envelope: EnvelopeState::NotRun,
             lqr_fallback: false,
-            move_now: model.hover_input(),
         };
         mpc.calibrate_clarabel();
         Ok(mpc)
@@ -551,8 +547,7 @@ impl Mpc {
         self.plan_frame = frame;
         self.counts.solved += 1;
         self.last_status = MpcStatus::Solved;
-        self.move_now = self.planned_move(0);
-        self.move_now
+        self.planned_move(0)
     }
 
     /// The frame of this step's QP for the state `x` at `t` (s): origin at the
@@ -651,37 +646,12 @@ impl Mpc {
         if self.plan_valid && self.plan_age + 1 < self.qp.layout.horizon {
             self.lqr_fallback = false;
             self.plan_age += 1;
-            self.move_now = self.shifted_move(self.plan_age, x);
-            (self.move_now, true)
+            (self.planned_move(self.plan_age), true)
         } else {
             self.lqr_fallback = true;
             self.plan_valid = false;
             (self.lqr_move(t, x), false)
         }
-    }
-
-    /// The move of the plan at its step `k >= 1` for the state `x` now: the planned
-    /// move with the LQR gain of the design on the deviation from the predicted state,
-    /// `u_k - K (x_QP - x_k)` in the plan's frame, saturated to the rotor box (N).
-    ///
-    /// Without the feedback the shifted plan is open loop (up to `N - 1` steps, 4 s at
-    /// N = 200): under a tight deadline on hard transients the vehicle drifted off it
-    /// and was lost (envelope corner `below` at N = 200 under an 8 ms deadline). The
-    /// gain is the one that makes the correction exact where no constraint is active:
-    /// the unconstrained QP with the DARE terminal cost has the first move `-K x_0`
-    /// whatever the horizon, so a fresh solve at `x` moves `u_k - K (x_QP - x_k)` on a
-    /// constant reference (tested against Clarabel in `tests/mpc_deadline.rs`).
-    fn shifted_move(&self, k: usize, x: &State) -> Input {
-        let l = self.qp.layout;
-        let (iu, ix) = (l.u(k), l.x(k));
-        let mut e = self.plan_frame.state_in(x) - State::from_column_slice(&self.plan[ix..ix + NX]);
-        e[8] = crate::control::heading::wrap_angle(e[8]);
-        let du = Input::from_column_slice(&self.plan[iu..iu + NU]) - self.lqr.design().k * e;
-        let mut u = self.lqr.design().u_hover + du;
-        for v in u.iter_mut() {
-            *v = v.clamp(self.u_lo, self.u_hi);
-        }
-        u
     }
 
     /// The LQR move `u_hover - K (x - r(t))`, saturated to the rotor limits (N): the
@@ -703,7 +673,7 @@ impl Mpc {
     /// ([`MpcSettings::exact_attitude`], [`MpcSettings::tilt_compensation`]). `None`
     /// without a plan.
     pub fn qp_move(&self) -> Option<Input> {
-        self.plan_valid.then_some(self.move_now)
+        self.plan_valid.then(|| self.planned_move(self.plan_age))
     }
 
     /// The last command returned (N); the hover thrusts before the first step.
