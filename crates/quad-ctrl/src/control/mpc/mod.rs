@@ -27,13 +27,16 @@
 //! constant number of allocations per solve (tested in `tests/mpc_alloc.rs`).
 
 pub mod exact;
+mod fallback;
 pub mod fast;
 mod frame;
+mod inspect;
 mod qp;
 mod settings;
 mod status;
 
 pub use frame::QpFrame;
+pub use inspect::{QpData, QpSolution};
 pub use qp::QpLayout;
 pub use settings::{
     MpcSettings, RowKind, StateRow, StateRows, VzBound, MAX_HORIZON, MAX_STATE_ROWS, MAX_WORK,
@@ -59,39 +62,6 @@ use quad_dyn::{
     NX,
 };
 use std::time::{Duration, Instant};
-
-/// Borrowed view of the QP as last solved, unscaled: minimise `1/2 z^T P z + q^T z`
-/// subject to `A z + s = b`, `s` in `{0}^{n_eq} x R_+^{m - n_eq}`.
-#[derive(Debug, Clone, Copy)]
-pub struct QpData<'a> {
-    /// Upper triangle of `P` (CSC, `n x n`).
-    pub p: &'a CscMatrix<f64>,
-    /// Linear cost (`n`).
-    pub q: &'a [f64],
-    /// Constraint matrix (CSC, `m x n`).
-    pub a: &'a CscMatrix<f64>,
-    /// Right-hand side (`m`).
-    pub b: &'a [f64],
-    /// Number of leading equality rows.
-    pub n_eq: usize,
-    /// Variable and row layout.
-    pub layout: QpLayout,
-}
-
-/// Borrowed view of Clarabel's last solution: primal `x`, dual `z` and slack `s`.
-#[derive(Debug, Clone, Copy)]
-pub struct QpSolution<'a> {
-    /// Primal solution (`n`).
-    pub x: &'a [f64],
-    /// Dual solution (`m`), `z >= 0` on the inequality rows.
-    pub z: &'a [f64],
-    /// Slacks (`m`), `s = b - A x`.
-    pub s: &'a [f64],
-    /// Solver status.
-    pub status: SolverStatus,
-    /// Interior-point iterations.
-    pub iterations: u32,
-}
 
 /// The constrained MPC controller (name `"mpc"`).
 pub struct Mpc {
@@ -245,18 +215,6 @@ impl Mpc {
         Ok(mpc)
     }
 
-    /// With a deadline and no Clarabel timing yet, one Clarabel solve of the QP as
-    /// built (the reference at the origin), so that the first step that needs Clarabel
-    /// knows whether it can finish in the time left (see [`Mpc::clarabel_fastest_solve`]);
-    /// without it the first such step would start a solve that overruns the deadline by
-    /// its start (measured: 4 ms at N = 200). Nothing else of the MPC changes (Clarabel
-    /// keeps no iterate between solves).
-    fn calibrate_clarabel(&mut self) {
-        if self.settings.deadline.is_finite() && self.qp.shortest_possible_solve() == 0.0 {
-            let _ = self.qp.solve_within(f64::INFINITY, u32::MAX);
-        }
-    }
-
     /// Compute the command for state `x` at time `t` (s). Same as [`Controller::step`]
     /// with `obs.state = x` (the MPC uses only the true state).
     pub fn control(&mut self, t: f64, x: &State) -> Result<Input, CtrlError> {
@@ -402,25 +360,6 @@ impl Mpc {
         Ok(u)
     }
 
-    /// The deadline passed or the work budget ran out before a plan was certified: the
-    /// shifted previous plan, else the saturated LQR move, with status
-    /// [`MpcStatus::Deadline`] or [`MpcStatus::WorkBudget`].
-    fn out_of_budget(&mut self, t: f64, x: &State, start: Instant, why: Exhausted) -> Input {
-        let (u, _) = self.fallback_move(t, x);
-        match why {
-            Exhausted::Deadline => {
-                self.counts.deadline += 1;
-                self.last_status = MpcStatus::Deadline;
-            }
-            Exhausted::Work => {
-                self.counts.work_budget += 1;
-                self.last_status = MpcStatus::WorkBudget;
-            }
-        }
-        self.last_solve_time = start.elapsed().as_secs_f64();
-        u
-    }
-
     /// Copy the fast path's plan into `self.plan` in the QP's variable layout
     /// (`du_k`, `x_{k+1}` relative to the origin, scaled slack `w = rho sigma`).
     fn store_fast_plan(&mut self) {
@@ -517,27 +456,6 @@ impl Mpc {
         self.wind.as_ref().map_or(0, |w| w.fallbacks())
     }
 
-    /// What the fast path answered at the last step (`None` before the first step or
-    /// with the fast path off): the certificate, or why it declined.
-    pub fn last_fast_outcome(&self) -> Option<FastOutcome> {
-        self.last_fast_outcome
-    }
-
-    /// Which solver answered each step since construction or reset.
-    pub fn path_counts(&self) -> PathCounts {
-        self.paths
-    }
-
-    /// The certified fast path (read only): its last plan, active set and multipliers.
-    pub fn fast_path(&self) -> &FastMpc {
-        &self.fast
-    }
-
-    /// Which solver answered the last step.
-    pub fn last_path(&self) -> SolvePath {
-        self.last_path
-    }
-
     /// `self.plan` holds a new optimal primal vector written in `frame`: make it the
     /// current plan and return its first move.
     fn accept_plan(&mut self, frame: QpFrame) -> Input {
@@ -615,129 +533,6 @@ impl Mpc {
         frame
     }
 
-    /// Move `k` of the stored plan, in absolute thrust, projected onto the rotor box
-    /// (the solver meets the bounds to its feasibility tolerance; the projection moves
-    /// the command by at most that much).
-    fn planned_move(&self, k: usize) -> Input {
-        let i0 = self.qp.layout.u(k);
-        let mut u = self.lqr.design().u_hover;
-        for i in 0..NU {
-            u[i] = (u[i] + self.plan[i0 + i]).clamp(self.u_lo, self.u_hi);
-        }
-        u
-    }
-
-    fn fallback(&mut self, t: f64, x: &State) -> Input {
-        let (u, shifted) = self.fallback_move(t, x);
-        if shifted {
-            self.counts.fallback_shifted += 1;
-            self.last_status = MpcStatus::FallbackShifted;
-        } else {
-            self.counts.fallback_lqr += 1;
-            self.last_status = MpcStatus::FallbackLqr;
-        }
-        u
-    }
-
-    /// The move when no plan was solved at this step: the previous plan shifted by one
-    /// more step (`true`) while one is left, else the saturated LQR move (`false`). Both
-    /// are finite and within the rotor box.
-    fn fallback_move(&mut self, t: f64, x: &State) -> (Input, bool) {
-        if self.plan_valid && self.plan_age + 1 < self.qp.layout.horizon {
-            self.lqr_fallback = false;
-            self.plan_age += 1;
-            (self.planned_move(self.plan_age), true)
-        } else {
-            self.lqr_fallback = true;
-            self.plan_valid = false;
-            (self.lqr_move(t, x), false)
-        }
-    }
-
-    /// The LQR move `u_hover - K (x - r(t))`, saturated to the rotor limits (N): the
-    /// same law and gain as [`Lqr`] with this MPC's design. `x` is finite (checked by
-    /// [`Mpc::control`]), so the move is.
-    pub fn lqr_move(&self, t: f64, x: &State) -> Input {
-        self.lqr.command(t, x).0
-    }
-
-    /// The QP of the last step with its frame: `x_QP = Rz(-heading)(x - origin)` in
-    /// position and velocity, yaw relative to the heading (see [`MpcSettings::heading_frame`]
-    /// and [`MpcSettings::max_position_error`]).
-    pub fn last_frame(&self) -> QpFrame {
-        self.plan_frame
-    }
-
-    /// The first move of the current plan (N), within the rotor box: what the QP (or the
-    /// fallback) chose, before the applied command realizes it at the real attitude
-    /// ([`MpcSettings::exact_attitude`], [`MpcSettings::tilt_compensation`]). `None`
-    /// without a plan.
-    pub fn qp_move(&self) -> Option<Input> {
-        self.plan_valid.then(|| self.planned_move(self.plan_age))
-    }
-
-    /// The last command returned (N); the hover thrusts before the first step.
-    pub fn last_command(&self) -> Input {
-        self.last_cmd
-    }
-
-    /// Wall-clock time of the last step's QP update and solve, fallback included (s).
-    pub fn last_solve_time(&self) -> f64 {
-        self.last_solve_time
-    }
-
-    /// What the last step applied.
-    pub fn last_status(&self) -> MpcStatus {
-        self.last_status
-    }
-
-    /// Clarabel's status of the last solve.
-    pub fn last_solver_status(&self) -> SolverStatus {
-        self.last_solver_status
-    }
-
-    /// Step counters since construction or reset.
-    pub fn status_counts(&self) -> StatusCounts {
-        self.counts
-    }
-
-    /// Change [`MpcSettings::deadline`] between steps (s; infinity for none), for a
-    /// flight stack whose time per step changes in flight. Validated as in
-    /// [`MpcSettings::validate`]: NaN, 0 or negative is
-    /// [`CtrlError::InvalidSetting`] naming `deadline`, and the old value stays.
-    pub fn set_deadline(&mut self, deadline: f64) -> Result<(), CtrlError> {
-        let mut s = self.settings;
-        s.deadline = deadline;
-        s.validate()?;
-        self.settings.deadline = deadline;
-        self.calibrate_clarabel();
-        Ok(())
-    }
-
-    /// Wall-clock time of the fastest Clarabel solve of this MPC that finished (s),
-    /// `None` before one. With a deadline, Clarabel is not started when less time is
-    /// left than this (the step answers with status [`MpcStatus::Deadline`] at once);
-    /// before a solve finished, than the fastest time a call took to its first
-    /// iteration.
-    pub fn clarabel_fastest_solve(&self) -> Option<f64> {
-        self.qp.fastest_solve()
-    }
-
-    /// The settings.
-    pub fn settings(&self) -> &MpcSettings {
-        &self.settings
-    }
-
-    /// The model.
-    pub fn model(&self) -> &Quadrotor {
-        &self.model
-    }
-
-    /// The reference tracked (built-in or set at run time).
-    pub fn reference(&self) -> &Setpoint {
-        self.lqr.reference()
-    }
-
     /// Hold `position` (m), yaw 0, from the next step on ([`Setpoint::set_hover`]).
     pub fn set_hover(&mut self, position: &Vector3<f64>) -> Result<(), CtrlError> {
         self.lqr.set_hover(position)
@@ -747,67 +542,6 @@ impl Mpc {
     /// next step; fewer than `N + 1` rows hold the last ([`Setpoint::set_reference`]).
     pub fn set_reference(&mut self, rows: &[[f64; SETPOINT_COLUMNS]]) -> Result<(), CtrlError> {
         self.lqr.set_reference(rows)
-    }
-
-    /// The prediction model `(Ad, Bd)` at `settings.dt`.
-    pub fn prediction_model(&self) -> (&MatA, &MatB) {
-        (&self.lqr.design().ad, &self.lqr.design().bd)
-    }
-
-    /// Terminal weight `P` (DARE solution) and LQR gain `K` (`u = u_hover - K (x - r)`).
-    pub fn terminal_weight_and_gain(&self) -> (&MatA, &SMatrix<f64, NU, NX>) {
-        (&self.lqr.design().p, &self.lqr.design().k)
-    }
-
-    /// Rotor thrust bounds `(min, max)` per rotor (N).
-    pub fn thrust_bounds(&self) -> (f64, f64) {
-        (self.u_lo, self.u_hi)
-    }
-
-    /// The QP as last written (unscaled), for inspection and independent checks.
-    pub fn qp_data(&self) -> QpData<'_> {
-        QpData {
-            p: &self.qp.p,
-            q: &self.qp.q,
-            a: &self.qp.a,
-            b: &self.qp.b,
-            n_eq: self.qp.layout.n_eq,
-            layout: self.qp.layout,
-        }
-    }
-
-    /// Clarabel's last solution (whatever its status).
-    pub fn qp_solution(&self) -> QpSolution<'_> {
-        let s = &self.qp.solver.solution;
-        QpSolution {
-            x: &s.x,
-            z: &s.z,
-            s: &s.s,
-            status: s.status,
-            iterations: s.iterations,
-        }
-    }
-
-    /// Predicted state `x_k`, `k = 1..=N`, of the current plan, in absolute coordinates.
-    /// `None` without a valid plan or for `k` out of range.
-    pub fn predicted_state(&self, k: usize) -> Option<State> {
-        if !self.plan_valid || k == 0 || k > self.qp.layout.horizon {
-            return None;
-        }
-        let i0 = self.qp.layout.x(k);
-        Some(
-            self.plan_frame
-                .state_out(&State::from_column_slice(&self.plan[i0..i0 + NX])),
-        )
-    }
-
-    /// Planned input `u_k`, `k = 0..N-1`, of the current plan (N, not projected).
-    pub fn planned_input(&self, k: usize) -> Option<Input> {
-        if !self.plan_valid || k >= self.qp.layout.horizon {
-            return None;
-        }
-        let i0 = self.qp.layout.u(k);
-        Some(self.lqr.design().u_hover + Input::from_column_slice(&self.plan[i0..i0 + NU]))
     }
 }
 
