@@ -46,21 +46,3 @@ def test_time_limit_is_an_alias_and_not_both():
             quadrs.Mpc(horizon=10, deadline=bad)
     with pytest.raises(ValueError, match="max_work"):
         quadrs.Mpc(horizon=10, max_work=-1)
-
-
-def test_the_deadline_is_settable_between_steps_and_validated():
-    m = quadrs.Mpc(horizon=50, reference=(0.0, 0.0, 10.0))
-    assert m.deadline == math.inf
-    m.control(hard_state(), 0.0)
-    assert m.last_status == "solved"
-    m.deadline = 1e-9
-    assert m.deadline == 1e-9
-    u = m.control(hard_state(), 0.02)
-    assert m.last_status == "deadline" and np.all(np.isfinite(u))
-    for bad in (math.nan, 0.0, -1.0):
-        with pytest.raises(ValueError, match="deadline"):
-            m.deadline = bad
-    assert m.deadline == 1e-9
-    m.deadline = math.inf
-    m.control(hard_state(), 0.04)
-    assert m.last_status == "solved"

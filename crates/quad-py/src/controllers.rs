@@ -617,19 +617,6 @@ impl PyMpc {
         Ok(self.lock(py)?.settings().horizon)
     }
 
-    /// Wall-clock deadline of one step (s; inf for none). Settable between steps (a
-    /// flight stack whose time per step changes); NaN, 0 or negative is a ValueError
-    /// naming `deadline`, and the old value stays.
-    #[getter]
-    fn deadline(&self, py: Python<'_>) -> PyResult<f64> {
-        Ok(self.lock(py)?.settings().deadline)
-    }
-
-    #[setter]
-    fn set_deadline(&self, py: Python<'_>, deadline: f64) -> PyResult<()> {
-        self.lock(py)?.set_deadline(deadline).py()
-    }
-
     /// Forget the plan and the counters.
     fn reset(&self, py: Python<'_>) -> PyResult<()> {
         self.lock(py)?.reset();

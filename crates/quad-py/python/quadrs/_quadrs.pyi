@@ -443,12 +443,6 @@ class Mpc:
         None before the first step or with the fast path off."""
     @property
     def horizon(self) -> int: ...
-    @property
-    def deadline(self) -> float:
-        """Wall-clock deadline of one step (s; inf for none); settable between steps,
-        NaN / 0 / negative is a ValueError naming deadline."""
-    @deadline.setter
-    def deadline(self, value: float) -> None: ...
     def reset(self) -> None: ...
     @property
     def envelope(self) -> str:
