@@ -393,17 +393,6 @@ fn deadline(runs: &[(usize, f64)]) -> Res<()> {
                     unlimited_in_time += 1;
                 }
                 *statuses.entry(limited.last_status().as_str()).or_default() += 1;
-                if std::env::var("DEADLINE_DEBUG").is_ok() {
-                    eprintln!(
-                        "{t:.2} {:.3} {} {:?} {:?} exact {:?} {:?}",
-                        cpu.last().copied().unwrap_or(0.0) * 1e3,
-                        limited.last_status().as_str(),
-                        limited.last_path(),
-                        limited.last_fast_outcome(),
-                        exact.last_path(),
-                        exact.last_fast_outcome()
-                    );
-                }
                 if limited.last_status().as_str() == "solved" {
                     if let (Some(a), Some(b)) = (limited.qp_move(), exact.qp_move()) {
                         err = err.max((a - b).amax());
