@@ -345,7 +345,7 @@ fn compare(horizons: &[usize], state_constraints: bool, ipm_max_iter: usize) -> 
 /// the deadline, how many steps certified a plan in time, and the largest first-move
 /// difference of those to the unlimited MPC's.
 fn deadline(runs: &[(usize, f64)]) -> Res<()> {
-    println!("| N | deadline (ms) | states | wall: median / p99 / worst (ms) | wall: worst overrun (ms) | thread CPU: median / p99 / worst (ms) | CPU: worst overrun (ms) | solved in time (unlimited MPC within the deadline) | status deadline (of which the step's own iterate) | other fallbacks | max first-move difference of the solved to the unlimited MPC (N) |");
+    println!("| N | deadline (ms) | states | wall: median / p99 / worst (ms) | wall: worst overrun (ms) | thread CPU: median / p99 / worst (ms) | CPU: worst overrun (ms) | solved in time (unlimited MPC within the deadline) | status deadline | other fallbacks | max first-move difference of the solved to the unlimited MPC (N) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for &(n, ms) in runs {
         let data = hard_states::load(n)?;
@@ -369,9 +369,7 @@ fn deadline(runs: &[(usize, f64)]) -> Res<()> {
         let mut err: f64 = 0.0;
         let mut statuses: std::collections::BTreeMap<&str, u64> = Default::default();
         let mut unlimited_in_time = 0;
-        let mut iterate = 0;
         for f in &data.flights {
-            iterate += limited.status_counts().fallback_iterate;
             limited.reset();
             exact.reset();
             for (t, x) in &f.states {
@@ -402,7 +400,6 @@ fn deadline(runs: &[(usize, f64)]) -> Res<()> {
                 }
             }
         }
-        iterate += limited.status_counts().fallback_iterate;
         let count = |k: &str| statuses.get(k).copied().unwrap_or(0);
         let (med, p99, worst) = stats(&mut times);
         let cpu_stats = if cpu.len() == times.len() {
@@ -412,7 +409,7 @@ fn deadline(runs: &[(usize, f64)]) -> Res<()> {
             "- | -".to_string()
         };
         println!(
-            "| {n} | {ms} | {} | {med:.3} / {p99:.3} / {worst:.3} | {:.3} | {cpu_stats} | {} ({unlimited_in_time}) | {} ({iterate}) | {} | {err:.2e} |",
+            "| {n} | {ms} | {} | {med:.3} / {p99:.3} / {worst:.3} | {:.3} | {cpu_stats} | {} ({unlimited_in_time}) | {} | {} | {err:.2e} |",
             times.len(),
             (worst - ms).max(0.0),
             count("solved"),

@@ -37,21 +37,6 @@ def test_work_budget_is_deterministic_and_counted():
     assert np.array_equal(runs[0], runs[1])
 
 
-def test_a_stale_plan_gives_way_to_the_steps_own_iterate():
-    # Certified at hover (no work counted), then a hard state with one unit of work: the
-    # step's first active-set solve scores better by the QP's objective than the hover
-    # plan shifted (crates/quad-ctrl/tests/mpc_fallback.rs checks the scores against the
-    # QP's matrices), so it is applied and counted.
-    m = quadrs.Mpc(horizon=30, reference=(0.0, 0.0, 10.0), max_work=1)
-    m.control(np.array([0.0, 0.0, 10.0] + [0.0] * 9), 0.0)
-    assert m.last_status == "solved"
-    u = m.control(hard_state(), 0.02)
-    assert m.last_status == "work_budget"
-    counts = m.status_counts
-    assert counts["fallback_iterate"] == 1 and counts["work_budget"] == 1
-    assert np.all(np.isfinite(u))
-
-
 def test_time_limit_is_an_alias_and_not_both():
     quadrs.Mpc(horizon=10, time_limit=0.01)
     with pytest.raises(ValueError, match="deadline"):

@@ -111,14 +111,12 @@ fn envelope_vz_bound_recovers_the_start_the_control_only_mpc_lost() {
 
 /// Envelope start #6 of the 100-start hover study (seed 0: 4.3 m above and 7.8 m aside,
 /// climbing, yawed 2.1 rad, body rates near 4 rad/s) under a work budget of 2 units
-/// per step at N = 50: the first steps certify no plan, so their commands are the LQR
-/// fallback (later ones the better of the shifted plan and the step's own iterate,
-/// tests/mpc_fallback.rs). It was lost (body rate
-/// past the monitor's 15 rad/s, peak tilt 1.36 rad, also under `deadline = 0.002`) while
-/// the MPC realized the LQR fallback's moments a second time; realized once, as the
-/// envelope-form LQR does by itself, it recovers.
+/// per step at N = 50: no step certifies a plan, so every command is the LQR
+/// fallback. It was lost (body rate past the monitor's 15 rad/s, peak tilt 1.36 rad,
+/// also under `deadline = 0.002`) while the MPC realized the fallback's moments a
+/// second time; realized once, as the envelope-form LQR does by itself, it recovers.
 #[test]
-fn mpc_under_a_tight_work_budget_recovers_on_its_fallbacks() {
+fn mpc_under_a_tight_work_budget_recovers_on_its_lqr_fallback() {
     let mut o = Options::new();
     o.insert("horizon", OptValue::Int(50));
     o.insert("max_work", OptValue::Int(2));

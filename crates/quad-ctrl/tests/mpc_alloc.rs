@@ -7,7 +7,7 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
-use quad_ctrl::control::mpc::{Mpc, MpcSettings, MpcStatus};
+use quad_ctrl::control::mpc::{Mpc, MpcSettings};
 use quad_dyn::{AnyReference, Figure8, Params, Quadrotor, Reference, State};
 
 mod common;
@@ -174,19 +174,9 @@ fn deadline_and_work_budget_steps_allocate_nothing_of_ours() {
             ..MpcSettings::default()
         };
         let mut mpc = Mpc::new(model, reference, settings).unwrap();
-        if max_work == 1 {
-            // a certified plan (on the reference where it climbs slower than vz_max:
-            // unconstrained, no work counted), so that the steps below score the
-            // shifted plan against their iterate
-            let on = reference.sample(50.0).state();
-            mpc.control(50.0, &on).unwrap();
-            assert_eq!(mpc.last_status(), MpcStatus::Solved, "{on:?}");
-        }
-        let mut scored = false;
         for k in 0..5 {
             let before = mpc.path_counts().clarabel;
             let (u, n) = count(|| mpc.control(0.02 * k as f64, &hard));
-            scored |= k >= 2 && mpc.last_fallback_merits().is_some();
             assert!(u.unwrap().iter().all(|v| v.is_finite()));
             let called = mpc.path_counts().clarabel > before;
             assert!(clarabel_allowed || !called);
@@ -199,12 +189,6 @@ fn deadline_and_work_budget_steps_allocate_nothing_of_ours() {
                 want,
                 "deadline {deadline}, max_work {max_work}, step {k}: {n} allocations ({})",
                 mpc.last_status().as_str()
-            );
-        }
-        if max_work == 1 {
-            assert!(
-                scored,
-                "no step scored the shifted plan against its iterate"
             );
         }
     }

@@ -5,11 +5,41 @@
 use quad_ctrl::control::lqr::{Lqr, LqrForm, LqrSettings};
 use quad_ctrl::control::mpc::{Mpc, MpcSettings, MpcStatus};
 use quad_ctrl::factory::{build, ControllerKind, ControllerSpec, OptValue, Options, Setup};
-use quad_dyn::{Input, Params, Quadrotor, Reference};
+use quad_dyn::{AnyReference, Hover, Input, Params, Quadrotor, Reference, State};
 use std::time::Instant;
 
-mod hard_start;
-use hard_start::{hard_state, mpc, reference};
+/// Hover at (0, 0, 10) m, the envelope study's reference.
+fn reference() -> AnyReference {
+    AnyReference::Hover(Hover {
+        pos: quad_dyn::prelude::Vector3::new(0.0, 0.0, 10.0),
+        yaw: 0.0,
+    })
+}
+
+/// A hard start: 10 m below and 6 m aside, climbing, tilted and tumbling (rotor, vz,
+/// tilt and rate bounds all active in the plan).
+fn hard_state() -> State {
+    let mut x = State::zeros();
+    x[0] = 6.0;
+    x[2] = 0.0;
+    x[3] = -4.0;
+    x[5] = 3.0;
+    x[6] = 0.6;
+    x[7] = -0.6;
+    x[9] = 3.0;
+    x[10] = -3.0;
+    x[11] = 3.0;
+    x
+}
+
+fn mpc(settings: MpcSettings) -> Mpc {
+    Mpc::new(
+        Quadrotor::new(Params::default()).unwrap(),
+        reference(),
+        settings,
+    )
+    .unwrap()
+}
 
 fn in_box(m: &Mpc, u: &Input) -> bool {
     let (lo, hi) = m.thrust_bounds();
@@ -224,8 +254,7 @@ fn clarabel_is_not_started_when_less_time_is_left_than_its_fastest_solve() {
 fn out_of_budget_after_a_solved_step_applies_the_shifted_plan() {
     // A hover step is certified by the unconstrained plan (no work counted); the hard
     // step after it needs Clarabel, which a budget of 1 unit cannot pay for: the plan of
-    // the hover step, shifted by one step, is applied: here it scores better than the
-    // step's own first active-set solve (tests/mpc_fallback.rs has the other side).
+    // the hover step, shifted by one step, is applied.
     let hover = reference().sample(0.0).state();
     let mut m = mpc(MpcSettings {
         horizon: 50,
@@ -238,8 +267,6 @@ fn out_of_budget_after_a_solved_step_applies_the_shifted_plan() {
     let next = m.planned_input(1).unwrap().map(|v| v.clamp(lo, hi));
     m.control(0.02, &hard_state()).unwrap();
     assert_eq!(m.last_status(), MpcStatus::WorkBudget);
-    let (shifted, iterate) = m.last_fallback_merits().unwrap();
-    assert!(!iterate.better_than(&shifted));
     assert_eq!(m.qp_move(), Some(next));
     // and a budget that is not exhausted changes nothing
     let x = hard_state();

@@ -511,9 +511,7 @@ impl PyMpc {
     }
 
     /// Step counters: solved, fallback_shifted, fallback_lqr, deadline, work_budget (these
-    /// add up to the steps taken); fallback_iterate (of deadline and work_budget, the steps
-    /// that applied their own latest iterate, which scored better by the QP's objective
-    /// than the shifted plan); failed solves by cause.
+    /// add up to the steps taken) and failed solves by cause.
     #[getter]
     fn status_counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.lock(py)?.status_counts();
@@ -525,7 +523,6 @@ impl PyMpc {
                 ("fallback_lqr", c.fallback_lqr),
                 ("deadline", c.deadline),
                 ("work_budget", c.work_budget),
-                ("fallback_iterate", c.fallback_iterate),
                 ("max_iterations", c.max_iterations),
                 ("time_limit", c.time_limit),
                 ("infeasible", c.infeasible),

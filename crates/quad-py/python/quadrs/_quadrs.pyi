@@ -424,9 +424,7 @@ class Mpc:
     @property
     def status_counts(self) -> Dict[str, int]:
         """Steps per status (solved, fallback_shifted, fallback_lqr, deadline, work_budget:
-        they add up to the steps taken); fallback_iterate (of deadline and work_budget, the
-        steps that applied their own latest iterate, which scored better by the QP's
-        objective than the shifted plan); failed solves by cause."""
+        they add up to the steps taken) and failed solves by cause."""
     @property
     def path_counts(self) -> Dict[str, int]:
         """Steps answered per path: unconstrained, active_set, interior_point (the fast

@@ -19,19 +19,16 @@ impl Mpc {
     }
 
     /// The deadline passed or the work budget ran out before a plan was certified: the
-    /// better of the shifted previous plan and this step's latest iterate (by the QP's
-    /// objective from this step's state, [`Mpc::out_of_budget_move`]), else the saturated
-    /// LQR move, with status [`MpcStatus::Deadline`] or [`MpcStatus::WorkBudget`].
-    /// `x0`, `frame`: this step's QP state and frame.
+    /// shifted previous plan, else the saturated LQR move, with status
+    /// [`MpcStatus::Deadline`] or [`MpcStatus::WorkBudget`].
     pub(super) fn out_of_budget(
         &mut self,
         t: f64,
         x: &State,
-        (x0, frame): (&State, QpFrame),
         start: Instant,
         why: Exhausted,
     ) -> Input {
-        let u = self.out_of_budget_move(t, x, x0, frame);
+        let (u, _) = self.fallback_move(t, x);
         match why {
             Exhausted::Deadline => {
                 self.counts.deadline += 1;
@@ -44,50 +41,6 @@ impl Mpc {
         }
         self.last_solve_time = start.elapsed().as_secs_f64();
         u
-    }
-
-    /// The move of a step out of time or work. With the fast path on and a previous plan
-    /// left to shift, two plans are scored by the QP's objective from this step's state
-    /// `x0` ([`fast::Merit`]: each rolled out through the prediction model, completed by
-    /// the unconstrained policy, projected onto the rotor box): the previous plan shifted
-    /// by one more step, and the latest complete iterate of this step's solve (the
-    /// unconstrained plan or the last active-set solve that finished). The iterate, when it
-    /// scores better, becomes the plan (age 0, so that the next fallback shifts it) and is
-    /// counted in [`StatusCounts::fallback_iterate`]. Otherwise, with no plan to shift
-    /// (the iterate is then not used: applied in place of the LQR move on the envelope
-    /// study's tumbling starts it lost the vehicle, docs/fastpath.md), and without the
-    /// fast path, as [`Mpc::fallback_move`].
-    fn out_of_budget_move(&mut self, t: f64, x: &State, x0: &State, frame: QpFrame) -> Input {
-        let n = self.qp.layout.horizon;
-        if self.settings.fast_path
-            && self.fast.has_iterate()
-            && self.plan_valid
-            && self.plan_age + 1 < n
-        {
-            let first = self.plan_age + 1;
-            let l = self.qp.layout;
-            for (j, du) in self.fast.candidate_mut()[..n - first]
-                .iter_mut()
-                .enumerate()
-            {
-                let i0 = l.u(first + j);
-                *du = Input::from_column_slice(&self.plan[i0..i0 + NU]);
-            }
-            let shifted = self.fast.rollout_candidate(x0, n - first);
-            self.fast.load_iterate();
-            let iterate = self.fast.rollout_candidate(x0, n);
-            self.last_fallback_merits = Some((shifted, iterate));
-            if iterate.better_than(&shifted) {
-                let (us, xs) = (self.fast.candidate_inputs(), self.fast.candidate_states());
-                write_plan(&mut self.plan, &l, us, xs);
-                self.plan_age = 0;
-                self.plan_frame = frame;
-                self.lqr_fallback = false;
-                self.counts.fallback_iterate += 1;
-                return self.planned_move(0);
-            }
-        }
-        self.fallback_move(t, x).0
     }
 
     /// Move `k` of the stored plan, in absolute thrust, projected onto the rotor box

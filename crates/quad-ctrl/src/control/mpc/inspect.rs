@@ -44,15 +44,6 @@ impl Mpc {
         self.last_fast_outcome
     }
 
-    /// When the last step ran out of time or work with a plan left to shift and the fast
-    /// path's iterate of the step: the QP's objective from that step's state of the
-    /// shifted plan and of the iterate, `(shifted, iterate)` ([`fast::Merit`]); the
-    /// better one was applied ([`StatusCounts::fallback_iterate`] counts the iterate).
-    /// `None` otherwise.
-    pub fn last_fallback_merits(&self) -> Option<(fast::Merit, fast::Merit)> {
-        self.last_fallback_merits
-    }
-
     /// Which solver answered each step since construction or reset.
     pub fn path_counts(&self) -> PathCounts {
         self.paths

@@ -101,9 +101,6 @@ pub struct Mpc {
     envelope: EnvelopeState,
     /// The last command is the LQR fallback's, already realized at the real attitude.
     lqr_fallback: bool,
-    /// The QP's objective of the shifted plan and of the step's iterate, when the last
-    /// step ran out of time or work and scored them.
-    last_fallback_merits: Option<(fast::Merit, fast::Merit)>,
 }
 
 impl std::fmt::Debug for Mpc {
@@ -213,7 +210,6 @@ impl Mpc {
             last_cmd: model.hover_input(),
             envelope: EnvelopeState::NotRun,
             lqr_fallback: false,
-            last_fallback_merits: None,
         };
         mpc.calibrate_clarabel();
         Ok(mpc)
@@ -252,7 +248,6 @@ impl Mpc {
     /// One step of [`Mpc::control`] without the bookkeeping of the last command.
     fn solve_step(&mut self, t: f64, x: &State) -> Result<Input, CtrlError> {
         let start = Instant::now();
-        self.last_fallback_merits = None;
         check_obs("state", x.as_slice())?;
         check_obs("time", &[t])?;
         let deadline = self.settings.deadline;
@@ -300,10 +295,10 @@ impl Mpc {
             }
             match outcome {
                 FastOutcome::Declined(DeclineReason::Deadline) => {
-                    return Ok(self.out_of_budget(t, x, (&x0, frame), start, Exhausted::Deadline));
+                    return Ok(self.out_of_budget(t, x, start, Exhausted::Deadline));
                 }
                 FastOutcome::Declined(DeclineReason::WorkBudget) => {
-                    return Ok(self.out_of_budget(t, x, (&x0, frame), start, Exhausted::Work));
+                    return Ok(self.out_of_budget(t, x, start, Exhausted::Work));
                 }
                 _ => {}
             }
@@ -321,11 +316,11 @@ impl Mpc {
         // "Cannot" is judged by the fastest solve that finished so far, else by the
         // fastest start.
         if time_left <= 0.0 || time_left < self.qp.shortest_possible_solve() {
-            return Ok(self.out_of_budget(t, x, (&x0, frame), start, Exhausted::Deadline));
+            return Ok(self.out_of_budget(t, x, start, Exhausted::Deadline));
         }
         let iter_left = u32::try_from(budget.work_left()).unwrap_or(u32::MAX);
         if iter_left == 0 {
-            return Ok(self.out_of_budget(t, x, (&x0, frame), start, Exhausted::Work));
+            return Ok(self.out_of_budget(t, x, start, Exhausted::Work));
         }
         let (status, hit) = self.qp.solve_within(time_left, iter_left);
         self.last_solver_status = status;
@@ -342,10 +337,10 @@ impl Mpc {
             match (status, hit) {
                 (_, LimitHit::Time) | (SolverStatus::MaxTime, _) => {
                     self.counts.time_limit += 1;
-                    return Ok(self.out_of_budget(t, x, (&x0, frame), start, Exhausted::Deadline));
+                    return Ok(self.out_of_budget(t, x, start, Exhausted::Deadline));
                 }
                 (_, LimitHit::Iterations) => {
-                    return Ok(self.out_of_budget(t, x, (&x0, frame), start, Exhausted::Work));
+                    return Ok(self.out_of_budget(t, x, start, Exhausted::Work));
                 }
                 (SolverStatus::MaxIterations, _) => self.counts.max_iterations += 1,
                 (
@@ -365,10 +360,26 @@ impl Mpc {
         Ok(u)
     }
 
-    /// Copy the fast path's plan into `self.plan` in the QP's variable layout.
+    /// Copy the fast path's plan into `self.plan` in the QP's variable layout
+    /// (`du_k`, `x_{k+1}` relative to the origin, scaled slack `w = rho sigma`).
     fn store_fast_plan(&mut self) {
         let l = self.qp.layout;
-        write_plan(&mut self.plan, &l, self.fast.inputs(), self.fast.states());
+        let us = self.fast.inputs();
+        let xs = self.fast.states();
+        for k in 0..l.horizon {
+            let iu = l.u(k);
+            self.plan[iu..iu + NU].copy_from_slice(us[k].as_slice());
+            let ix = l.x(k + 1);
+            self.plan[ix..ix + NX].copy_from_slice(xs[k + 1].as_slice());
+            let mut j = 0;
+            for row in l.rows.as_slice() {
+                if let Some(rho) = row.rho {
+                    let excess = (row.value(&xs[k + 1]).abs() - row.bound).max(0.0);
+                    self.plan[l.slack(k + 1, j)] = rho * excess;
+                    j += 1;
+                }
+            }
+        }
     }
 
     /// After a Clarabel solve, give its active set to the fast path as the next guess.
@@ -534,26 +545,6 @@ impl Mpc {
     }
 }
 
-/// Write the plan with moves `us` (`du_0..du_{N-1}`) and states `xs` (`x_0..x_N`) into
-/// `plan` in the QP's variable layout (`du_k`, `x_{k+1}` relative to the frame's origin,
-/// scaled slack `w = rho sigma` of each soft row).
-fn write_plan(plan: &mut [f64], l: &QpLayout, us: &[Input], xs: &[State]) {
-    for k in 0..l.horizon {
-        let iu = l.u(k);
-        plan[iu..iu + NU].copy_from_slice(us[k].as_slice());
-        let ix = l.x(k + 1);
-        plan[ix..ix + NX].copy_from_slice(xs[k + 1].as_slice());
-        let mut j = 0;
-        for row in l.rows.as_slice() {
-            if let Some(rho) = row.rho {
-                let excess = (row.value(&xs[k + 1]).abs() - row.bound).max(0.0);
-                plan[l.slack(k + 1, j)] = rho * excess;
-                j += 1;
-            }
-        }
-    }
-}
-
 impl Controller for Mpc {
     fn name(&self) -> &'static str {
         "mpc"
@@ -596,7 +587,6 @@ impl Controller for Mpc {
         self.last_cmd = self.lqr.design().u_hover;
         self.envelope = EnvelopeState::NotRun;
         self.lqr_fallback = false;
-        self.last_fallback_merits = None;
         self.fast.set_active_set(
             core::iter::empty(),
             core::iter::empty::<(usize, usize, bool)>(),

@@ -15,12 +15,10 @@ pub enum MpcStatus {
     /// The QP failed and no previous plan was left; the saturated LQR move was applied.
     FallbackLqr,
     /// The step's [`MpcSettings::deadline`](super::MpcSettings::deadline) passed before a plan was certified: the
-    /// better (by the QP's objective) of the shifted previous plan and the step's own
-    /// latest iterate, or, when no plan was left, the saturated LQR move, was applied.
+    /// shifted previous plan, or, when none was left, the saturated LQR move, was applied.
     Deadline,
     /// The step's [`MpcSettings::max_work`](super::MpcSettings::max_work) ran out before a plan was certified: as on a
-    /// deadline, the shifted previous plan, the step's iterate or the saturated LQR move
-    /// was applied.
+    /// deadline, the shifted previous plan or the saturated LQR move was applied.
     WorkBudget,
 }
 
@@ -116,10 +114,6 @@ pub struct StatusCounts {
     pub deadline: u64,
     /// Steps whose work budget ran out ([`MpcStatus::WorkBudget`]).
     pub work_budget: u64,
-    /// Of `deadline` and `work_budget`, the steps that applied their own latest iterate
-    /// (projected onto the rotor box) because it scored better by the QP's objective than
-    /// the shifted previous plan ([`super::fast::Merit`]).
-    pub fallback_iterate: u64,
     /// Failed solves: iteration limit.
     pub max_iterations: u64,
     /// Failed solves: Clarabel's time limit (its share of the deadline) ran out; the step

@@ -233,7 +233,6 @@ impl FastMpc {
             if let Err(reason) = self.solve_eqp(x0, budget) {
                 return FastOutcome::Declined(reason);
             }
-            self.iter_u.copy_from_slice(&self.us);
             let m = self.active.len();
             let lmax = self.lambda[..m].iter().fold(1.0f64, |a, l| a.max(l.abs()));
             let tol_d = self.settings.tol_dual * lmax;

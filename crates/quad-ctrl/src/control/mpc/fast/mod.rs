@@ -44,14 +44,12 @@ mod admm;
 mod budget;
 mod factor;
 mod ipm;
-mod merit;
 mod outcome;
 mod riccati;
 mod rows;
 mod settings;
 
 pub use budget::{Exhausted, StepBudget};
-pub use merit::Merit;
 pub use outcome::{DeclineReason, FastOutcome};
 use rows::SparseRow;
 pub use rows::{Constraint, Side};
@@ -104,7 +102,6 @@ pub struct FastMpc {
     kt: SMatrix<f64, NX, NU>,
     ginv: SMatrix<f64, NU, NU>,
     q_diag: State,
-    r_diag: Input,
     p_term: MatA,
     du_lo: f64,
     du_hi: f64,
@@ -130,16 +127,6 @@ pub struct FastMpc {
     us: Vec<Input>,     // du_0..du_{N-1}
     sens_x: Vec<State>, // sensitivity pass states
     sens_u: Vec<Input>, // sensitivity pass inputs
-    /// Feed-forward `d_k` of this step's unconstrained pass (its policy `d_k - K x_k`).
-    free_ff: Vec<Input>,
-    /// This step's latest complete plan (the unconstrained pass, then each finished
-    /// active-set solve): what a step out of time still has from its own state.
-    iter_u: Vec<Input>,
-    /// `iter_u` and `free_ff` were written by this step's solve.
-    iterate_ready: bool,
-    /// A fallback candidate's moves and rollout ([`merit`]).
-    cand_u: Vec<Input>,
-    cand_x: Vec<State>,
     relaxed: Vec<Side>, // per predicted step k and state row r (index k * rows + r): relaxed side
     active: Vec<Constraint>,
     next_active: Vec<Constraint>,
@@ -287,7 +274,6 @@ impl FastMpc {
             kt: k.transpose(),
             ginv,
             q_diag: *q_diag,
-            r_diag: *r_diag,
             p_term: *p_term,
             du_lo,
             du_hi,
@@ -306,11 +292,6 @@ impl FastMpc {
             us: vec![Input::zeros(); n],
             sens_x: vec![State::zeros(); n + 1],
             sens_u: vec![Input::zeros(); n],
-            free_ff: vec![Input::zeros(); n],
-            iter_u: vec![Input::zeros(); n],
-            iterate_ready: false,
-            cand_u: vec![Input::zeros(); n],
-            cand_x: vec![State::zeros(); n + 1],
             relaxed: vec![Side::None; (n + 1) * nr],
             active: Vec::with_capacity(m),
             next_active: Vec::with_capacity(m),
@@ -427,7 +408,6 @@ impl FastMpc {
     /// before a plan is certified (one unit: one factorization of the active-set solve or
     /// one ADMM iteration; the unconstrained pass is not counted).
     pub fn solve_within(&mut self, x0: &State, budget: &mut StepBudget) -> FastOutcome {
-        self.iterate_ready = false;
         if !x0.iter().all(|v| v.is_finite())
             || !self.drift.iter().all(|v| v.is_finite())
             || !self.refs.iter().all(|r| r.iter().all(|v| v.is_finite()))
@@ -442,9 +422,6 @@ impl FastMpc {
         }
         self.s_lin.iter_mut().for_each(|s| *s = Input::zeros());
         self.pass(x0, false, self.horizon);
-        self.free_ff.copy_from_slice(&self.d_ff);
-        self.iter_u.copy_from_slice(&self.us);
-        self.iterate_ready = true;
         if let Some(ipm) = self.ipm.as_mut() {
             ipm.set_start(&self.us);
         }
