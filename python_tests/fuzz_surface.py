@@ -568,6 +568,7 @@ CONTROLLER_OPTIONS = {
         "deadline": dict(ok=(INF, 0.01), bad=(0.0, -1.0, NAN), extreme=(1e-12, 1e-6)),
         "time_limit": dict(ok=(INF, 0.01), bad=(0.0, -1.0, NAN), extreme=(1e-12,)),
         "max_work": dict(ok=(0, 1000), bad=(-1, 10**13), extreme=(1, 3)),
+        "max_shift": dict(ok=(0, 4, 1000), bad=(-1, 2.5), extreme=(2**40,)),
         "admm_max_iter": dict(ok=(0, 200), bad=(-1,), extreme=(10**5,)),
         "ipm_max_iter": dict(ok=(0, 60), bad=(-1,), extreme=(10**5,)),
         "admm_sigma": dict(ok=(10.0, 1.0), bad=(0.0, NAN), extreme=(1e300, 1e-300)),

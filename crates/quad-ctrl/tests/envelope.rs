@@ -74,17 +74,21 @@ fn mpc_recovers_in_both_constraint_configurations() {
 
 /// Envelope start #610 of the 1000-start figure-8 study (seed 0: 18 m above the
 /// reference, climbing at 4.6 m/s, in the gust) is lost by the control-only MPC at
-/// N = 10 when its prediction may descend at any speed (it falls at 10 m/s with the
-/// collective near zero while tilted at `max_tilt`, and the gust carries it 50 m away),
-/// and recovered with the envelope's vertical-speed bound (`max_vertical_speed`,
-/// default 5 m/s; docs/mpc.md).
+/// N = 10 when its prediction may descend at any speed and its failed solves apply the
+/// whole shifted plan (it falls at 10 m/s with the collective near zero while tilted at
+/// `max_tilt`, and the gust carries it 50 m away). Either envelope measure recovers it:
+/// the vertical-speed bound (`max_vertical_speed`, default 5 m/s; docs/mpc.md), or the
+/// LQR move after `max_shift` (default 4) shifted steps (docs/fastpath.md).
 #[test]
 fn envelope_vz_bound_recovers_the_start_the_control_only_mpc_lost() {
-    let judge = |max_vertical_speed: f64| {
+    let judge = |max_vertical_speed: f64, max_shift: Option<i64>| {
         let mut o = Options::new();
         o.insert("horizon", OptValue::Int(10));
         o.insert("state_constraints", OptValue::Bool(false));
         o.insert("max_vertical_speed", OptValue::Float(max_vertical_speed));
+        if let Some(n) = max_shift {
+            o.insert("max_shift", OptValue::Int(n));
+        }
         let s = EnvelopeSettings {
             reference: AnyReference::default(),
             starts: 1000,
@@ -99,14 +103,17 @@ fn envelope_vz_bound_recovers_the_start_the_control_only_mpc_lost() {
         );
         fly("mpc", &s, &start, &Cancel::never()).unwrap()
     };
-    let bounded = judge(5.0);
+    let whole_plan = Some(1_000_000);
+    let bounded = judge(5.0, whole_plan);
     assert!(bounded.recovered, "{:?}", bounded.failure);
-    let unbounded = judge(f64::INFINITY);
+    let unbounded = judge(f64::INFINITY, whole_plan);
     assert!(!unbounded.recovered);
     assert_eq!(
         unbounded.failure.map(|f| f.name()).as_deref(),
         Some("lost:position_error")
     );
+    let short_shift = judge(f64::INFINITY, None);
+    assert!(short_shift.recovered, "{:?}", short_shift.failure);
 }
 
 /// Envelope start #6 of the 100-start hover study (seed 0: 4.3 m above and 7.8 m aside,

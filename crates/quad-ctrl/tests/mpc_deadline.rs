@@ -3,7 +3,7 @@
 //! work budget is deterministic; options and validation name the setting.
 
 use quad_ctrl::control::lqr::{Lqr, LqrForm, LqrSettings};
-use quad_ctrl::control::mpc::{Mpc, MpcSettings, MpcStatus};
+use quad_ctrl::control::mpc::{Mpc, MpcSettings, MpcStatus, DEFAULT_MAX_SHIFT};
 use quad_ctrl::factory::{build, ControllerKind, ControllerSpec, OptValue, Options, Setup};
 use quad_dyn::{AnyReference, Hover, Input, Params, Quadrotor, Reference, State};
 use std::time::Instant;
@@ -354,4 +354,55 @@ fn deadline_options_alias_and_validation_name_the_setting() {
     o.insert("max_work", OptValue::Int(-1));
     let e = build("mpc", &setup, o).err().unwrap();
     assert!(e.to_string().contains("max_work"), "{e}");
+}
+
+#[test]
+fn a_plan_is_shifted_for_at_most_max_shift_steps_then_the_lqr_move_closes_the_loop() {
+    // Certified at hover (no work counted), then hard steps that one unit of work cannot
+    // certify: the hover plan's moves 1..=max_shift, then the envelope LQR move.
+    let hover = reference().sample(0.0).state();
+    let x = hard_state();
+    for max_shift in [0, 2, 4] {
+        let mut m = mpc(MpcSettings {
+            horizon: 50,
+            max_work: 1,
+            max_shift,
+            ..MpcSettings::default()
+        });
+        m.control(0.0, &hover).unwrap();
+        assert_eq!(m.last_status(), MpcStatus::Solved);
+        let (lo, hi) = m.thrust_bounds();
+        let planned: Vec<Input> = (0..50)
+            .map(|k| m.planned_input(k).unwrap().map(|v| v.clamp(lo, hi)))
+            .collect();
+        for (k, planned_k) in planned.iter().enumerate().take(max_shift + 3).skip(1) {
+            let t = 0.02 * k as f64;
+            let u = m.control(t, &x).unwrap();
+            assert_eq!(m.last_status(), MpcStatus::WorkBudget);
+            if k <= max_shift {
+                assert_eq!(
+                    m.qp_move(),
+                    Some(*planned_k),
+                    "max_shift {max_shift}, step {k}"
+                );
+            } else {
+                assert_eq!(u, m.lqr_move(t, &x), "max_shift {max_shift}, step {k}");
+                assert_eq!(m.qp_move(), None);
+            }
+        }
+    }
+    assert_eq!(MpcSettings::default().max_shift, DEFAULT_MAX_SHIFT);
+    // the report's configuration shifts the whole plan, as before the setting existed
+    assert_eq!(MpcSettings::report(true).max_shift, usize::MAX);
+    let setup = Setup::default();
+    let mut o = Options::new();
+    o.insert("max_shift", OptValue::Int(7));
+    let Ok(ControllerSpec::Mpc(s)) = ControllerSpec::parse(ControllerKind::Mpc, &setup, o) else {
+        panic!("max_shift is an option")
+    };
+    assert_eq!(s.max_shift, 7);
+    let mut o = Options::new();
+    o.insert("max_shift", OptValue::Int(-1));
+    let e = build("mpc", &setup, o).err().unwrap();
+    assert!(e.to_string().contains("max_shift"), "{e}");
 }

@@ -478,6 +478,9 @@ fn apply_mpc(o: &mut Options, s: &mut MpcSettings) -> Result<(), FactoryError> {
             reason: format!("is too large: {v}"),
         })?;
     }
+    if let Some(v) = o.take_usize("max_shift")? {
+        s.max_shift = v;
+    }
     if let Some(v) = o.take_f64_or_inf("max_vertical_speed")? {
         s.max_vertical_speed = v;
     }

@@ -71,7 +71,8 @@ impl Mpc {
     /// more step (`true`) while one is left, else the saturated LQR move (`false`). Both
     /// are finite and within the rotor box.
     pub(super) fn fallback_move(&mut self, t: f64, x: &State) -> (Input, bool) {
-        if self.plan_valid && self.plan_age + 1 < self.qp.layout.horizon {
+        let last = self.settings.max_shift.min(self.qp.layout.horizon - 1);
+        if self.plan_valid && self.plan_age < last {
             self.lqr_fallback = false;
             self.plan_age += 1;
             (self.planned_move(self.plan_age), true)

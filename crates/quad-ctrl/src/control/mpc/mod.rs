@@ -39,8 +39,8 @@ pub use frame::QpFrame;
 pub use inspect::{QpData, QpSolution};
 pub use qp::QpLayout;
 pub use settings::{
-    MpcSettings, RowKind, StateRow, StateRows, VzBound, MAX_HORIZON, MAX_STATE_ROWS, MAX_WORK,
-    REPORT_Q, REPORT_R,
+    MpcSettings, RowKind, StateRow, StateRows, VzBound, DEFAULT_MAX_SHIFT, MAX_HORIZON,
+    MAX_STATE_ROWS, MAX_WORK, REPORT_Q, REPORT_R,
 };
 pub use status::{MpcStatus, PathCounts, SolvePath, StatusCounts};
 

@@ -266,6 +266,13 @@ pub struct MpcSettings {
     /// ADMM iteration or one Clarabel iteration. 0 (default) for none. When it runs out
     /// the step answers as on a deadline, with status [`super::MpcStatus::WorkBudget`].
     pub max_work: u64,
+    /// Consecutive steps a step without a plan of its own (deadline, work budget, a failed
+    /// solve) may apply the previous plan shifted, open loop from the state it was planned
+    /// at; after that the saturated LQR move (the envelope form) closes the loop until a
+    /// plan is certified again. Default [`DEFAULT_MAX_SHIFT`]; 0 never shifts; any value
+    /// from `N - 1` up shifts the whole plan (the behaviour before session 7, and of
+    /// [`MpcSettings::report`]).
+    pub max_shift: usize,
     /// Answer from the certified fast path ([`super::fast`]) when it can, with
     /// Clarabel behind it. Default true; false uses Clarabel on every step.
     pub fast_path: bool,
@@ -363,6 +370,7 @@ impl Default for MpcSettings {
             max_iter: 100,
             deadline: f64::INFINITY,
             max_work: 0,
+            max_shift: DEFAULT_MAX_SHIFT,
             fast_path: true,
             fast: FastSettings::default(),
             offset_free: false,
@@ -385,6 +393,10 @@ impl Default for MpcSettings {
 fn bad(name: &'static str, reason: &'static str) -> CtrlError {
     CtrlError::InvalidSetting { name, reason }
 }
+
+/// Default [`MpcSettings::max_shift`] (steps): measured on the envelope study under a
+/// work budget (docs/fastpath.md, "How long a plan is shifted").
+pub const DEFAULT_MAX_SHIFT: usize = 4;
 
 /// Largest [`MpcSettings::max_work`] accepted (units of work per step).
 pub const MAX_WORK: u64 = 1_000_000_000_000;
@@ -464,6 +476,8 @@ impl MpcSettings {
             tilt_compensation: false,
             exact_attitude: false,
             max_vertical_speed: f64::INFINITY,
+            // as before session 7, so that the report's tables stay reproducible
+            max_shift: usize::MAX,
             ..Self::default()
         }
     }
