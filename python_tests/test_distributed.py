@@ -184,10 +184,26 @@ def test_errors_must_be_raise_or_return():
 
 
 # ------------------------------------------------------------------ faults
+_COMPUTE_PER_FLIGHT_SECOND = []
+
+
+def compute_per_flight_second():
+    """Seconds of compute per second of ANDI flight on this machine, timed once: it varies
+    several-fold between machines and loads (0.007 s measured on a loaded 2-core machine,
+    0.0014 s on an idle one), and a sweep that finishes before a test's timer fires
+    proves nothing."""
+    if not _COMPUTE_PER_FLIGHT_SECOND:
+        t0 = time.monotonic()
+        quadrs.simulate_many([dict(controller="andi", duration=20.0, wind="sine", seed=0)])
+        _COMPUTE_PER_FLIGHT_SECOND.append(max((time.monotonic() - t0) / 20.0, 1e-5))
+    return _COMPUTE_PER_FLIGHT_SECOND[0]
+
+
 def long_configs(n, seconds):
-    """n runs of about `seconds` of compute each on an idle core (ANDI, a UKF every step:
-    0.07 s per 10 s of flight, measured)."""
-    return [dict(controller="andi", duration=seconds * 140.0, wind="sine", seed=i)
+    """n runs of about `seconds` of compute each on a core of this machine (ANDI, a UKF
+    every step), at least 70 s of flight each."""
+    duration = max(seconds / compute_per_flight_second(), 70.0)
+    return [dict(controller="andi", duration=duration, wind="sine", seed=i)
             for i in range(n)]
 
 
