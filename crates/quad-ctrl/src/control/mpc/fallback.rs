@@ -68,8 +68,9 @@ impl Mpc {
     }
 
     /// The move when no plan was solved at this step: the previous plan shifted by one
-    /// more step (`true`) while one is left, else the saturated LQR move (`false`). Both
-    /// are finite and within the rotor box.
+    /// more step (`true`) while one is left and it has been shifted fewer than
+    /// [`MpcSettings::max_shift`] times, else the saturated LQR move (`false`). Both are
+    /// finite and within the rotor box.
     pub(super) fn fallback_move(&mut self, t: f64, x: &State) -> (Input, bool) {
         let last = self.settings.max_shift.min(self.qp.layout.horizon - 1);
         if self.plan_valid && self.plan_age < last {
