@@ -360,8 +360,13 @@ impl Mpc {
         Ok(u)
     }
 
-    /// Copy the fast path's plan into `self.plan` in the QP's variable layout
-    /// (`du_k`, `x_{k+1}` relative to the origin, scaled slack `w = rho sigma`).
+    /// Copy the fast path's plan into `self.plan` in the QP's variable layout: the
+    /// moves `du_k` and the states `x_{k+1}` relative to the origin, which is all a plan
+    /// is read for (its first move, the shifted moves of a fallback, `predicted_state`,
+    /// `planned_input`). The slack entries are left as they were: nothing reads them
+    /// (Clarabel takes no warm start), and at N = 50 writing them was 29 k instructions
+    /// a step, more than the rest of an unconstrained step's bookkeeping (docs/fastpath.md,
+    /// "S1 medians after issue 11").
     fn store_fast_plan(&mut self) {
         let l = self.qp.layout;
         let us = self.fast.inputs();
@@ -371,14 +376,6 @@ impl Mpc {
             self.plan[iu..iu + NU].copy_from_slice(us[k].as_slice());
             let ix = l.x(k + 1);
             self.plan[ix..ix + NX].copy_from_slice(xs[k + 1].as_slice());
-            let mut j = 0;
-            for row in l.rows.as_slice() {
-                if let Some(rho) = row.rho {
-                    let excess = (row.value(&xs[k + 1]).abs() - row.bound).max(0.0);
-                    self.plan[l.slack(k + 1, j)] = rho * excess;
-                    j += 1;
-                }
-            }
         }
     }
 
@@ -499,7 +496,7 @@ impl Mpc {
         let frame = self.frame(t, x);
         let s = &self.settings;
         let l = self.qp.layout;
-        let design = *self.lqr.design();
+        let design = self.lqr.design();
         let reference = self.lqr.reference();
         let x0 = frame.state_in(x);
         *x0_out = x0;
@@ -520,8 +517,9 @@ impl Mpc {
             self.fast.refs_mut()[k - 1] = target;
             let xi = l.x(k);
             if k < l.horizon {
-                for i in 0..NX {
-                    self.qp.q[xi + i] = -s.q[i] * target[i];
+                let q = &mut self.qp.q[xi..xi + NX];
+                for ((qi, wi), ti) in q.iter_mut().zip(s.q.iter()).zip(target.iter()) {
+                    *qi = -wi * ti;
                 }
             } else {
                 let w = design.p * target;

@@ -311,17 +311,33 @@ impl FastMpc {
     /// Largest violation of the constraints held as hard here (rotor bounds, and state
     /// rows unless relaxed) by the current plan (0 when feasible).
     pub fn max_violation(&self) -> f64 {
+        // (`if e > worst`: a NaN is passed over as by `f64::max`, in one instruction; the
+        // rows zipped, not indexed: this runs on every step, and at N = 50 the indexed
+        // form with `f64::max` was 18 k instructions, docs/fastpath.md "S1 medians after
+        // issue 11")
         let mut worst: f64 = 0.0;
+        let mut raise = |e: f64| {
+            if e > worst {
+                worst = e;
+            }
+        };
         for u in self.us.iter() {
-            for v in u.iter() {
-                worst = worst.max(v - self.du_hi).max(self.du_lo - v);
+            for &v in u.iter() {
+                raise(v - self.du_hi);
+                raise(self.du_lo - v);
             }
         }
         let nr = self.nr();
-        for k in 1..=self.horizon {
-            for (row, r) in self.rows.as_slice().iter().enumerate() {
-                if !self.relaxed[k * nr + row].is_some() {
-                    worst = worst.max(self.sparse[row].dot(&self.xs[k]).abs() - r.bound);
+        if nr > 0 {
+            let rows = &self.rows.as_slice()[..nr];
+            let sparse = &self.sparse[..nr];
+            let stages = self.xs[1..=self.horizon].iter();
+            let relaxed = self.relaxed[nr..(self.horizon + 1) * nr].chunks_exact(nr);
+            for (x, relaxed) in stages.zip(relaxed) {
+                for ((c, r), side) in sparse.iter().zip(rows).zip(relaxed) {
+                    if !side.is_some() {
+                        raise(c.dot(x).abs() - r.bound);
+                    }
                 }
             }
         }

@@ -60,6 +60,12 @@ impl FastMpc {
     /// `q_lin = q_base + relaxed penalties` (`+-rho c` per relaxed soft row), `s_lin = 0`.
     pub(super) fn reset_terms(&mut self) {
         let nr = self.nr();
+        if !self.relaxed.iter().any(|side| side.is_some()) {
+            // no penalty term: the common case, without the per-row pass
+            self.q_lin.copy_from_slice(&self.q_base);
+            self.s_lin.iter_mut().for_each(|s| *s = Input::zeros());
+            return;
+        }
         for k in 0..=self.horizon {
             self.q_lin[k] = self.q_base[k];
             for (row, r) in self.rows.as_slice().iter().enumerate() {

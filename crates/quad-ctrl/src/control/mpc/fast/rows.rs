@@ -75,11 +75,19 @@ impl SparseRow {
     /// `c' x`.
     #[inline(always)]
     pub(super) fn dot(&self, x: &State) -> f64 {
-        let mut s = 0.0;
-        for n in 0..self.len {
-            s += self.val[n] * x[self.idx[n]];
+        // the rows of the QP have one or two terms: those without the loop (the same
+        // sum, term by term, as the loop)
+        match self.len {
+            1 => 0.0 + self.val[0] * x[self.idx[0]],
+            2 => (0.0 + self.val[0] * x[self.idx[0]]) + self.val[1] * x[self.idx[1]],
+            _ => {
+                let mut s = 0.0;
+                for n in 0..self.len {
+                    s += self.val[n] * x[self.idx[n]];
+                }
+                s
+            }
         }
-        s
     }
 
     /// `x += a c`.
