@@ -90,17 +90,37 @@ fn bench_group(c: &mut Criterion, states: &[(f64, State)], group_name: &str, fas
             ..MpcSettings::default()
         };
         let mut mpc = Mpc::new(model, sc.reference, settings).expect("valid MPC settings");
-        // One timed pass over the states: per-state distribution.
+        // One timed pass over the states: per-state distribution, and the medians of the
+        // steps the unconstrained certificate answered and of the others (the overall
+        // median sits in one or the other population, so a change in their shares moves
+        // it by their difference).
+        let mut unconstrained_wall = Vec::with_capacity(states.len());
+        let mut other_wall = Vec::with_capacity(states.len());
         let mut wall: Vec<f64> = states
             .iter()
             .map(|(t, x)| {
+                let before = mpc.path_counts().unconstrained;
                 let start = Instant::now();
                 black_box(mpc.control(*t, x).expect("finite state"));
-                start.elapsed().as_secs_f64()
+                let dt = start.elapsed().as_secs_f64();
+                if mpc.path_counts().unconstrained > before {
+                    unconstrained_wall.push(dt);
+                } else {
+                    other_wall.push(dt);
+                }
+                dt
             })
             .collect();
         wall.sort_by(|a, b| a.total_cmp(b));
         let pct = |p: f64| wall[((wall.len() - 1) as f64 * p).round() as usize] * 1e3;
+        let median_ms = |v: &mut Vec<f64>| {
+            v.sort_by(|a, b| a.total_cmp(b));
+            v.get(v.len() / 2).map_or(f64::NAN, |d| d * 1e3)
+        };
+        let (unconstrained_median, other_median) = (
+            median_ms(&mut unconstrained_wall),
+            median_ms(&mut other_wall),
+        );
         let paths = mpc.path_counts();
         println!(
             "{group_name} N={n}: {} states, fast-path share {:.1} % (unconstrained {}, active set {}, Clarabel {}), fallbacks {}, per-state median {:.4} ms, p99 {:.3} ms, worst {:.3} ms",
@@ -113,6 +133,9 @@ fn bench_group(c: &mut Criterion, states: &[(f64, State)], group_name: &str, fas
             pct(0.5),
             pct(0.99),
             pct(1.0)
+        );
+        println!(
+            "{group_name} N={n}: median of the unconstrained steps {unconstrained_median:.4} ms, of the others {other_median:.4} ms"
         );
         write_per_state(
             group_name,
