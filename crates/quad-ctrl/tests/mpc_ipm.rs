@@ -82,8 +82,8 @@ struct Step {
 }
 
 /// Replay the hard flights through an MPC with `settings` and a Clarabel-only MPC on the
-/// same QP, step by step.
-fn replay(settings: MpcSettings) -> Vec<Step> {
+/// same QP, step by step; `cold`: the MPC is reset before every state (no warm guess).
+fn replay(settings: MpcSettings, cold: bool) -> Vec<Step> {
     let (model, reference, flights) = hard_states();
     let mut mpc = Mpc::new(model, reference, settings).unwrap();
     let mut exact = Mpc::new(
@@ -101,6 +101,9 @@ fn replay(settings: MpcSettings) -> Vec<Step> {
         mpc.reset();
         exact.reset();
         for (t, x) in flight {
+            if cold {
+                mpc.reset();
+            }
             let (u, allocs) = common::count(|| mpc.control(*t, x).unwrap());
             exact.control(*t, x).unwrap();
             assert!(u.iter().all(|v| v.is_finite()));
@@ -185,10 +188,13 @@ fn answers(steps: &[Step], path: SolvePath) -> (Vec<&Step>, f64) {
 /// to 1e-6 relative without allocating, and some hold a tilt or rate row.
 #[test]
 fn active_set_answers_with_tilt_and_rate_rows_equal_clarabel() {
-    let steps = replay(MpcSettings {
-        horizon: HORIZON,
-        ..MpcSettings::default()
-    });
+    let steps = replay(
+        MpcSettings {
+            horizon: HORIZON,
+            ..MpcSettings::default()
+        },
+        false,
+    );
     let (done, worst) = answers(&steps, SolvePath::ActiveSet);
     let answered = done.len();
     let with_rows = done.iter().filter(|s| s.envelope_row_active).count();
@@ -213,6 +219,57 @@ fn active_set_answers_with_tilt_and_rate_rows_equal_clarabel() {
     );
 }
 
+/// The ADMM predictor classifies every row, the tilt and rate rows too (issue 12; it
+/// held the rotor and vz rows only before): every constrained state solved cold and sent
+/// straight to the predictor (`max_cold_active = 0`, the MPC reset before each state).
+/// An answer certified with no correction on the predictor's guess whose active set holds
+/// a tilt or rate row shows the predictor itself put the row there; every answer equals
+/// the exact solution to 1e-6 relative without allocating.
+#[test]
+fn predictor_guesses_holding_tilt_and_rate_rows_certify_exactly() {
+    let mut settings = MpcSettings {
+        horizon: HORIZON,
+        ..MpcSettings::default()
+    };
+    settings.fast.max_cold_active = 0;
+    let steps = replay(settings, true);
+    let (done, worst) = answers(&steps, SolvePath::ActiveSet);
+    let from_admm = done
+        .iter()
+        .filter(|s| {
+            matches!(s.outcome, Some(FastOutcome::ActiveSet { admm_iterations, .. }) if admm_iterations > 0)
+        })
+        .count();
+    let predicted_rows = done
+        .iter()
+        .filter(|s| {
+            s.envelope_row_active
+                && matches!(
+                    s.outcome,
+                    Some(FastOutcome::ActiveSet { corrections: 0, admm_iterations, .. })
+                        if admm_iterations > 0
+                )
+        })
+        .count();
+    let tight = done.iter().filter(|s| s.exact).count();
+    eprintln!(
+        "cold: active set answered {} of {} hard states, {from_admm} from the predictor's \
+         guess, {predicted_rows} certified on it unchanged with a tilt or rate row; {tight} \
+         compared with the exact solution, worst relative difference {worst:.2e}",
+        done.len(),
+        steps.len()
+    );
+    assert!(
+        tight * 10 >= done.len() * 9,
+        "only {tight} of {} compared exactly",
+        done.len()
+    );
+    assert!(
+        predicted_rows >= 10,
+        "only {predicted_rows} predictor guesses held a tilt or rate row as certified"
+    );
+}
+
 /// The interior-point tier (`ipm_max_iter > 0`) on the same states, with the active-set
 /// tiers held to one row (so that the tier is what answers): its answers equal
 /// Clarabel's to 1e-6 relative without allocating.
@@ -226,7 +283,7 @@ fn interior_point_answers_equal_clarabel_and_allocate_nothing() {
     settings.fast.max_active = 1;
     settings.fast.max_cold_active = 1;
     settings.fast.admm_max_iter = 0;
-    let steps = replay(settings);
+    let steps = replay(settings, false);
     let (done, worst) = answers(&steps, SolvePath::InteriorPoint);
     let answered = done.len();
     let polished = done

@@ -55,9 +55,30 @@ impl FastMpc {
                 _ => {}
             }
         }
+        // The new last stage repeats the rows the previous plan held at its last stage
+        // (its rotor bounds at stage N - 1, its state rows at step N), as a shifted
+        // input sequence repeats its last move: on the recorded hard states the guess
+        // without them left the tail's rotor bounds violated by up to 30 N at the first
+        // correction (docs/fastpath.md, "Every row predicted").
+        let n = self.horizon;
+        for idx in 0..self.next_active.len() {
+            let tail = match self.next_active[idx] {
+                Constraint::Rotor { k, i, upper } if k + 2 == n => {
+                    Constraint::Rotor { k: k + 1, i, upper }
+                }
+                Constraint::Row { k, row, upper } if k + 1 == n => Constraint::Row {
+                    k: k + 1,
+                    row,
+                    upper,
+                },
+                _ => continue,
+            };
+            if self.next_active.len() < self.next_active.capacity() {
+                self.next_active.push(tail);
+            }
+        }
         core::mem::swap(&mut self.active, &mut self.next_active);
         let nr = self.nr();
-        let n = self.horizon;
         self.relaxed.copy_within(2 * nr..(n + 1) * nr, nr);
         self.relaxed[..nr].fill(Side::None);
         self.relaxed[n * nr..].fill(Side::None);

@@ -77,9 +77,6 @@ struct StageModel<'m> {
     horizon: usize,
 }
 
-/// Index of `vz` in the state.
-const VZ: usize = 5;
-
 /// Active-set corrections allowed from an ADMM guess before ADMM resumes.
 const ADMM_CORRECTIONS: usize = 2;
 
@@ -169,7 +166,6 @@ impl FastMpc {
         rows: &StateRows,
         settings: FastSettings,
     ) -> Result<Self, CtrlError> {
-        let vz = rows.vz_bound();
         if let Some(pos) = rows.as_slice().iter().position(|r| r.kind == RowKind::Vz) {
             if pos != 0 {
                 return Err(CtrlError::InvalidSetting {
@@ -222,13 +218,12 @@ impl FastMpc {
             None
         } else {
             let sig_u = settings.admm_sigma * g.diagonal().mean();
-            let sig_v = settings.admm_sigma * p_term[(VZ, VZ)];
             Some(
                 Admm::new(
                     &model,
-                    (du_lo, du_hi, vz),
+                    (du_lo, du_hi, rows),
                     sig_u,
-                    sig_v,
+                    settings.admm_sigma,
                     settings.admm_max_iter,
                 )
                 .ok_or(CtrlError::Numerical {
@@ -416,6 +411,9 @@ impl FastMpc {
         }
         self.build_base_terms();
         self.shift_guess();
+        if let Some(admm) = self.admm.as_mut() {
+            admm.shift_carried();
+        }
         // 1. the unconstrained plan (no relaxation), checked against every constraint
         for k in 0..=self.horizon {
             self.q_lin[k] = self.q_base[k];
@@ -426,6 +424,14 @@ impl FastMpc {
             ipm.set_start(&self.us);
         }
         let out = self.active_set_tiers(x0, budget);
+        if !matches!(
+            out,
+            FastOutcome::Declined(DeclineReason::Deadline | DeclineReason::WorkBudget)
+        ) {
+            if let Some(admm) = self.admm.as_mut() {
+                admm.drop_carried();
+            }
+        }
         match out {
             FastOutcome::Declined(
                 DeclineReason::Deadline | DeclineReason::WorkBudget | DeclineReason::NonFinite,
@@ -481,13 +487,20 @@ impl FastMpc {
         while its < max_iter {
             let grant = match budget.grant(max_iter - its) {
                 Ok(g) => g,
-                Err(e) => return FastOutcome::Declined(e.into()),
+                Err(e) => {
+                    if its > 0 {
+                        self.admm.as_mut().expect("checked above").carry();
+                    }
+                    return FastOutcome::Declined(e.into());
+                }
             };
             let admm = self.admm.as_mut().expect("checked above");
             let (done, expired) = admm.run(x0, &self.q_base, &self.drift, its > 0, grant, budget);
             its += done;
             budget.spend(done);
             if expired {
+                // the next step continues from this iterate (issue 12: work carried)
+                admm.carry();
                 return FastOutcome::Declined(DeclineReason::Deadline);
             }
             if !admm.moved() {
@@ -498,7 +511,6 @@ impl FastMpc {
                 &mut self.active,
                 self.settings.max_active,
                 &mut self.relaxed,
-                self.rows.len(),
             );
             let corrections = if its < max_iter {
                 self.settings.max_corrections.min(ADMM_CORRECTIONS)
@@ -506,6 +518,12 @@ impl FastMpc {
                 self.settings.max_corrections
             };
             out = self.pdas(x0, its, corrections, budget);
+            if matches!(
+                out,
+                FastOutcome::Declined(DeclineReason::Deadline | DeclineReason::WorkBudget)
+            ) {
+                self.admm.as_mut().expect("checked above").carry();
+            }
             if is_final(&out) {
                 return out;
             }
