@@ -4,7 +4,7 @@
 //!
 //! On the recorded hard states at N = 50 (`benches/data/hard_states_N50.txt`: the
 //! envelope study's corner starts and four random ones, flown by the default MPC),
-//! replayed in order under `max_work = 30`: measured (deterministic), 850 of the 1200
+//! replayed in order under `max_work = 30`: measured (deterministic), 849 of the 1200
 //! steps solved with the carried iterate against 711 with every step's predictor started
 //! from hover (the carry turned off during development). Every tenth certified answer is
 //! compared with the exact solution on the active set of a Clarabel-only MPC's solution
@@ -90,9 +90,53 @@ fn a_budget_stopped_predictor_is_continued_by_the_next_step() {
     );
     assert!(out_of_work > 0, "the budget did not bind");
     assert!(compared >= 40, "only {compared} answers compared exactly");
-    // 850 measured with the carried iterate, 711 without
+    // 849 measured with the carried iterate, 711 without
     assert!(
         solved >= 800,
         "only {solved} steps solved within the budget"
     );
+}
+
+/// A reset forgets a carried iterate: on a flight whose first step runs out of work in
+/// the predictor, a step on that state, a reset, then the flight gives the same commands,
+/// bit for bit, and the same fast-path outcomes as on a new MPC (a stale iterate would
+/// let the first step's ADMM start where the step before the reset stopped).
+#[test]
+fn a_reset_forgets_the_carried_iterate() {
+    use quad_ctrl::control::mpc::fast::{DeclineReason, FastOutcome};
+    let data = hard_states::parse(include_str!("../../../benches/data/hard_states_N50.txt"));
+    let model = Quadrotor::new(Scenario::s1().params).unwrap();
+    let settings = MpcSettings {
+        horizon: HORIZON,
+        max_work: MAX_WORK,
+        ..MpcSettings::default()
+    };
+    // the commands and what each step's fast path did
+    let fly = |mpc: &mut Mpc, f: usize| -> Vec<(Input, Option<FastOutcome>)> {
+        data.flights[f]
+            .states
+            .iter()
+            .map(|(t, x)| (mpc.control(*t, x).unwrap(), mpc.last_fast_outcome()))
+            .collect()
+    };
+    let mut checked = 0;
+    for g in 0..data.flights.len() {
+        let mut fresh = Mpc::new(model, data.reference, settings).unwrap();
+        let expected = fly(&mut fresh, g);
+        if expected[0].1 != Some(FastOutcome::Declined(DeclineReason::WorkBudget)) {
+            continue;
+        }
+        let mut used = Mpc::new(model, data.reference, settings).unwrap();
+        let (t, x) = data.flights[g].states[0];
+        used.control(t, &x).unwrap();
+        used.reset();
+        let got = fly(&mut used, g);
+        let first_diff = got.iter().zip(&expected).position(|(a, b)| a != b);
+        assert_eq!(
+            first_diff, None,
+            "flight {g}: steps differ from the new MPC's"
+        );
+        checked += 1;
+    }
+    assert!(checked > 0, "no flight's first step ran out of work");
 }

@@ -6,14 +6,18 @@ use super::*;
 
 impl FastMpc {
     /// Replace the warm-start guess (for example with the QP solver's active set after the
-    /// fast path declined). Soft state rows with positive slack go in `relaxed_rows` as
-    /// `(k, row, upper)`. Entries beyond capacity, out of range, or relaxing a hard row
-    /// are ignored.
+    /// fast path declined, or an empty one at a reset). Soft state rows with positive
+    /// slack go in `relaxed_rows` as `(k, row, upper)`. Entries beyond capacity, out of
+    /// range, or relaxing a hard row are ignored. An ADMM iterate carried from a step
+    /// stopped by its budget is forgotten too (the guess set here replaces the path's own).
     pub fn set_active_set(
         &mut self,
         active: impl IntoIterator<Item = Constraint>,
         relaxed_rows: impl IntoIterator<Item = (usize, usize, bool)>,
     ) {
+        if let Some(admm) = self.admm.as_mut() {
+            admm.drop_carried();
+        }
         self.active.clear();
         for c in active {
             if self.active.len() < self.settings.max_active && self.valid(&c) {

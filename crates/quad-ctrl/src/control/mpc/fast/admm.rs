@@ -129,6 +129,10 @@ impl Admm {
         {
             let c = SparseRow::new(&r.c);
             *sig = sigma * r.c.dot(&(p_term * r.c));
+            if !(sig.is_finite() && *sig > 0.0) {
+                // a zero row, or a terminal weight that is not positive definite
+                return None;
+            }
             c.rank_one(*sig, &mut q_aug);
             c.rank_one(*sig, &mut p);
             *slot = (c, r.bound, r.rho.unwrap_or(f64::INFINITY));
