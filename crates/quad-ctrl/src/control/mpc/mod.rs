@@ -33,15 +33,14 @@ mod frame;
 mod inspect;
 mod qp;
 mod settings;
+mod state_rows;
 mod status;
 
 pub use frame::QpFrame;
 pub use inspect::{QpData, QpSolution};
 pub use qp::QpLayout;
-pub use settings::{
-    MpcSettings, RowKind, StateRow, StateRows, VzBound, DEFAULT_MAX_SHIFT, MAX_HORIZON,
-    MAX_STATE_ROWS, MAX_WORK, REPORT_Q, REPORT_R,
-};
+pub use settings::{MpcSettings, DEFAULT_MAX_SHIFT, MAX_HORIZON, MAX_WORK, REPORT_Q, REPORT_R};
+pub use state_rows::{RowKind, StateRow, StateRows, VzBound, MAX_STATE_ROWS};
 pub use status::{MpcStatus, PathCounts, SolvePath, StatusCounts};
 
 use super::allocation::allocate;

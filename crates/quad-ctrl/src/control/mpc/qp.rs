@@ -31,7 +31,8 @@ use std::sync::atomic::{AtomicU32, AtomicU64, AtomicU8, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
-use super::settings::{MpcSettings, StateRows, VzBound};
+use super::settings::MpcSettings;
+use super::state_rows::{StateRows, VzBound};
 
 /// Where each variable block sits in the QP vector, and the row blocks of `A`.
 #[derive(Debug, Clone, Copy, PartialEq)]

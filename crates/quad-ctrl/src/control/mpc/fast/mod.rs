@@ -55,8 +55,8 @@ use rows::SparseRow;
 pub use rows::{Constraint, Side};
 pub use settings::FastSettings;
 
-pub use super::settings::VzBound;
-use super::settings::{RowKind, StateRows, MAX_STATE_ROWS};
+pub use super::state_rows::VzBound;
+use super::state_rows::{RowKind, StateRows, MAX_STATE_ROWS};
 use crate::control::lqr::LqrDesign;
 use crate::error::CtrlError;
 use admm::Admm;

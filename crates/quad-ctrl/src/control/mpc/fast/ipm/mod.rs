@@ -52,7 +52,7 @@
 // Stage- and row-indexed numerics: the indices are the math's (s, i, j).
 #![allow(clippy::needless_range_loop)]
 
-use super::super::settings::MAX_STATE_ROWS;
+use super::super::state_rows::MAX_STATE_ROWS;
 use super::*;
 
 mod answer;
