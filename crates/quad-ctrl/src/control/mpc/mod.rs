@@ -30,11 +30,13 @@ pub mod exact;
 mod fallback;
 pub mod fast;
 mod frame;
+mod handover;
 mod inspect;
 mod qp;
 mod settings;
 mod state_rows;
 mod status;
+mod step_data;
 
 pub use frame::QpFrame;
 pub use inspect::{QpData, QpSolution};
@@ -359,79 +361,6 @@ impl Mpc {
         Ok(u)
     }
 
-    /// Copy the fast path's plan into `self.plan` in the QP's variable layout: the
-    /// moves `du_k` and the states `x_{k+1}` relative to the origin, which is all a plan
-    /// is read for (its first move, the shifted moves of a fallback, `predicted_state`,
-    /// `planned_input`). The slack entries are left as they were: nothing reads them
-    /// (Clarabel takes no warm start), and at N = 50 writing them was 29 k instructions
-    /// a step, more than the rest of an unconstrained step's bookkeeping (docs/fastpath.md,
-    /// "S1 medians after issue 11").
-    fn store_fast_plan(&mut self) {
-        let l = self.qp.layout;
-        let us = self.fast.inputs();
-        let xs = self.fast.states();
-        for k in 0..l.horizon {
-            let iu = l.u(k);
-            self.plan[iu..iu + NU].copy_from_slice(us[k].as_slice());
-            let ix = l.x(k + 1);
-            self.plan[ix..ix + NX].copy_from_slice(xs[k + 1].as_slice());
-        }
-    }
-
-    /// After a Clarabel solve, give its active set to the fast path as the next guess.
-    /// A row is active when its slack is below `ACTIVE_SLACK` and its multiplier exceeds
-    /// its slack; a soft bound whose slack variable is positive is relaxed.
-    fn hand_active_set_to_fast_path(&mut self) {
-        const ACTIVE_SLACK: f64 = 1e-7;
-        let l = self.qp.layout;
-        let sol = &self.qp.solver.solution;
-        let (s, z, xv) = (&sol.s, &sol.z, &sol.x);
-        let active_row = |r: usize| s[r] < ACTIVE_SLACK && z[r] > s[r];
-        let rotors = (0..l.horizon).flat_map(move |k| {
-            (0..NU).flat_map(move |i| {
-                let r = l.rotor_row + 2 * NU * k + 2 * i;
-                let up = active_row(r).then_some(Constraint::Rotor { k, i, upper: true });
-                let lo = active_row(r + 1).then_some(Constraint::Rotor { k, i, upper: false });
-                [up, lo].into_iter().flatten()
-            })
-        });
-        // per state row: its index among the soft rows (for its slack variable)
-        let rows = l.rows;
-        let soft_index =
-            move |j: usize| rows.as_slice()[..j].iter().filter(|r| r.is_soft()).count();
-        let is_relaxed = move |k: usize, j: usize| {
-            rows.as_slice()[j]
-                .rho
-                .is_some_and(|rho| xv[l.slack(k, soft_index(j))] > ACTIVE_SLACK * rho)
-        };
-        let state_rows = (1..=l.horizon).flat_map(move |k| {
-            (0..rows.len()).flat_map(move |j| {
-                let r = l.state_row(k, j);
-                let held = !is_relaxed(k, j);
-                let up = (held && active_row(r)).then_some(Constraint::Row {
-                    k,
-                    row: j,
-                    upper: true,
-                });
-                let lo = (held && active_row(r + 1)).then_some(Constraint::Row {
-                    k,
-                    row: j,
-                    upper: false,
-                });
-                [up, lo].into_iter().flatten()
-            })
-        });
-        let relaxed = (1..=l.horizon).flat_map(move |k| {
-            (0..rows.len())
-                .filter(move |&j| is_relaxed(k, j))
-                .map(move |j| {
-                    let x = State::from_column_slice(&xv[l.x(k)..l.x(k) + NX]);
-                    (k, j, rows.as_slice()[j].value(&x) > 0.0)
-                })
-        });
-        self.fast.set_active_set(rotors.chain(state_rows), relaxed);
-    }
-
     /// Hold the external force `f` (N, inertial frame) over the horizon of the following
     /// solves: `x_{k+1} = Ad x_k + Bd du_k + Ed f`. With [`MpcSettings::offset_free`] each
     /// [`Controller::step`] overwrites it with the UKF's estimate. Non-finite: an error.
@@ -462,72 +391,6 @@ impl Mpc {
         self.counts.solved += 1;
         self.last_status = MpcStatus::Solved;
         self.planned_move(0)
-    }
-
-    /// The frame of this step's QP for the state `x` at `t` (s): origin at the
-    /// reference position (moved toward the vehicle by the governor), axes rotated to
-    /// the vehicle's heading.
-    fn frame(&self, t: f64, x: &State) -> QpFrame {
-        let s = &self.settings;
-        let origin = if s.relative_to_reference {
-            let r = self.lqr.reference().sample(t).pos;
-            let d = x.fixed_rows::<3>(0) - r;
-            let n = d.norm();
-            if n > s.max_position_error {
-                // the governor: the QP sees the reference max_position_error away
-                r + d * (1.0 - s.max_position_error / n)
-            } else {
-                r
-            }
-        } else {
-            Vector3::zeros()
-        };
-        QpFrame {
-            origin,
-            heading: if s.heading_frame { x[8] } else { 0.0 },
-            rotate: s.heading_frame,
-        }
-    }
-
-    /// Write `b[0..12] = Ad x_0` and the reference preview into `q`, in the frame of this
-    /// step (returned); `x0` of the QP into `x0_out`.
-    fn write_qp(&mut self, t: f64, x: &State, x0_out: &mut State) -> QpFrame {
-        let frame = self.frame(t, x);
-        let s = &self.settings;
-        let l = self.qp.layout;
-        let design = self.lqr.design();
-        let reference = self.lqr.reference();
-        let x0 = frame.state_in(x);
-        *x0_out = x0;
-        // dynamics rows: x_1 - Bd du_0 = Ad x0 + c, x_{k+1} - Ad x_k - Bd du_k = c
-        let c = self.ed * frame.force_in(&self.disturbance);
-        let ax0 = design.ad * x0 + c;
-        self.qp.b[..NX].copy_from_slice(ax0.as_slice());
-        for k in 1..l.horizon {
-            self.qp.b[NX * k..NX * (k + 1)].copy_from_slice(c.as_slice());
-        }
-        self.fast.set_drift(&c);
-        for k in 1..=l.horizon {
-            let mut target = frame.state_in(&reference.sample(t + k as f64 * s.dt).state());
-            if s.heading_frame {
-                // the yaw governor: the QP is asked for at most max_yaw_error of turn
-                target[8] = target[8].clamp(-s.max_yaw_error, s.max_yaw_error);
-            }
-            self.fast.refs_mut()[k - 1] = target;
-            let xi = l.x(k);
-            if k < l.horizon {
-                let q = &mut self.qp.q[xi..xi + NX];
-                for ((qi, wi), ti) in q.iter_mut().zip(s.q.iter()).zip(target.iter()) {
-                    *qi = -wi * ti;
-                }
-            } else {
-                let w = design.p * target;
-                for i in 0..NX {
-                    self.qp.q[xi + i] = -w[i];
-                }
-            }
-        }
-        frame
     }
 
     /// Hold `position` (m), yaw 0, from the next step on ([`Setpoint::set_hover`]).
