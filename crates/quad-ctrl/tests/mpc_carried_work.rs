@@ -23,8 +23,8 @@ use quad_dyn::{Input, Quadrotor};
 const HORIZON: usize = 50;
 const MAX_WORK: u64 = 30;
 
-#[test]
-fn a_budget_stopped_predictor_is_continued_by_the_next_step() {
+/// The recorded N = 50 states, S1's model, and the default MPC at N = 50 under `MAX_WORK`.
+fn budget_replay() -> (hard_states::HardStates, Quadrotor, MpcSettings) {
     let data = hard_states::parse(include_str!("../../../benches/data/hard_states_N50.txt"));
     let model = Quadrotor::new(Scenario::s1().params).unwrap();
     let settings = MpcSettings {
@@ -32,6 +32,12 @@ fn a_budget_stopped_predictor_is_continued_by_the_next_step() {
         max_work: MAX_WORK,
         ..MpcSettings::default()
     };
+    (data, model, settings)
+}
+
+#[test]
+fn a_budget_stopped_predictor_is_continued_by_the_next_step() {
+    let (data, model, settings) = budget_replay();
     let mut mpc = Mpc::new(model, data.reference, settings).unwrap();
     let mut exact = Mpc::new(
         model,
@@ -104,13 +110,7 @@ fn a_budget_stopped_predictor_is_continued_by_the_next_step() {
 #[test]
 fn a_reset_forgets_the_carried_iterate() {
     use quad_ctrl::control::mpc::fast::{DeclineReason, FastOutcome};
-    let data = hard_states::parse(include_str!("../../../benches/data/hard_states_N50.txt"));
-    let model = Quadrotor::new(Scenario::s1().params).unwrap();
-    let settings = MpcSettings {
-        horizon: HORIZON,
-        max_work: MAX_WORK,
-        ..MpcSettings::default()
-    };
+    let (data, model, settings) = budget_replay();
     // the commands and what each step's fast path did
     let fly = |mpc: &mut Mpc, f: usize| -> Vec<(Input, Option<FastOutcome>)> {
         data.flights[f]
