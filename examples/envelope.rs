@@ -10,10 +10,11 @@
 #![allow(clippy::print_stdout)]
 
 use clap::{Parser, ValueEnum};
+use quad_ctrl::control::{Controller, Observation};
 use quad_ctrl::factory::{build, Options, Setup};
 use quad_ctrl::sim::{simulate_with, Cancel};
 use quad_ctrl::studies::envelope::{envelope, fly, starts, EnvelopeSettings};
-use quad_dyn::AnyReference;
+use quad_dyn::{AnyReference, Input};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -63,7 +64,44 @@ struct Args {
     trace_every: f64,
 }
 
-/// Fly start `index` and its nominal run and print both side by side.
+/// A controller that records, per step, whether it fell back (its
+/// [`Controller::fallback_count`] rose: for the MPC a deadline, work-budget or failed
+/// step that applied the shifted plan or the LQR move).
+struct Recording<'a> {
+    inner: &'a mut dyn Controller,
+    count: u64,
+    fell_back: Vec<bool>,
+}
+
+impl Controller for Recording<'_> {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+
+    fn step(&mut self, t: f64, obs: &Observation) -> Result<Input, quad_ctrl::CtrlError> {
+        let u = self.inner.step(t, obs);
+        let count = self.inner.fallback_count();
+        self.fell_back.push(count > self.count);
+        self.count = count;
+        u
+    }
+
+    fn reset(&mut self) {
+        self.inner.reset();
+        self.count = 0;
+    }
+
+    fn fallback_count(&self) -> u64 {
+        self.inner.fallback_count()
+    }
+
+    fn envelope(&self) -> quad_ctrl::control::EnvelopeState {
+        self.inner.envelope()
+    }
+}
+
+/// Fly start `index` and its nominal run and print both side by side, with the steps
+/// that fell back and the slowest step of each printed interval.
 fn trace(args: &Args, s: &EnvelopeSettings, index: usize) -> Result<(), String> {
     let all = starts(s);
     let start = all
@@ -73,10 +111,16 @@ fn trace(args: &Args, s: &EnvelopeSettings, index: usize) -> Result<(), String> 
         let sc = s.scenario(st);
         let mut ctrl = build(&args.ctrl, &Setup::from_scenario(&sc), s.options.clone())
             .map_err(|e| e.to_string())?;
-        simulate_with(ctrl.as_mut(), &sc, &Cancel::never()).map_err(|e| e.to_string())
+        let mut rec = Recording {
+            inner: ctrl.as_mut(),
+            count: 0,
+            fell_back: Vec::new(),
+        };
+        let run = simulate_with(&mut rec, &sc, &Cancel::never()).map_err(|e| e.to_string())?;
+        Ok::<_, String>((run, rec.fell_back))
     };
-    let run = fly_one(start)?;
-    let nominal = fly_one(&s.nominal(start))?;
+    let (run, fell_back) = fly_one(start)?;
+    let (nominal, _) = fly_one(&s.nominal(start))?;
     let x = &start.x0;
     println!(
         "start #{index} {} t0={:.2} x0=[{:.2} {:.2} {:.2} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2}]",
@@ -95,9 +139,9 @@ fn trace(args: &Args, s: &EnvelopeSettings, index: usize) -> Result<(), String> 
         o.final_error
     );
     println!(
-        "| t (s) | x y z (m) | vx vy vz (m/s) | tilt (rad) | yaw (rad) | err to ref (m) | err to nominal (m) | collective cmd (N) |"
+        "| t (s) | x y z (m) | vx vy vz (m/s) | tilt (rad) | yaw (rad) | err to ref (m) | err to nominal (m) | collective cmd (N) | fallback steps | slowest step (ms) |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let every = (args.trace_every / 0.02).round().max(1.0) as usize;
     let log = &run.log;
     for i in (0..log.len()).step_by(every) {
@@ -107,10 +151,18 @@ fn trace(args: &Args, s: &EnvelopeSettings, index: usize) -> Result<(), String> 
         let e_nom = nominal.log.x.get(i).map_or(f64::NAN, |n| {
             ((x[0] - n[0]).powi(2) + (x[1] - n[1]).powi(2) + (x[2] - n[2]).powi(2)).sqrt()
         });
+        // the steps from this row to the next printed one
+        let span = i..(i + every).min(log.len());
+        let fallbacks = fell_back
+            .get(span.clone())
+            .map_or(0, |f| f.iter().filter(|b| **b).count());
+        let slowest = log.compute_time[span]
+            .iter()
+            .fold(0.0_f64, |a, b| a.max(*b));
         println!(
-            "| {:.2} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            "| {:.2} | {:.2} {:.2} {:.2} | {:.2} {:.2} {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} / {} | {:.2} |",
             log.t[i], x[0], x[1], x[2], x[3], x[4], x[5], tilt, x[8], e_ref, e_nom,
-            log.u_cmd[i].sum()
+            log.u_cmd[i].sum(), fallbacks, every.min(log.len() - i), slowest * 1e3
         );
     }
     Ok(())
