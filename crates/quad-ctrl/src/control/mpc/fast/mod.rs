@@ -129,7 +129,12 @@ pub struct FastMpc {
     next_active: Vec<Constraint>,
     lambda: Vec<f64>,
     schur: Vec<f64>,
+    /// The Cholesky factor of the last active-set solve's Schur complement (lower
+    /// triangle, row stride `max_active`), reused over the leading rows that the next
+    /// solve shares with it (`factor_rows`).
     schur_work: Vec<f64>,
+    /// The rows of `schur_work` that are a valid factor, in order.
+    factor_rows: Vec<Constraint>,
     /// Table row and sign of each active row (the Schur gather's index).
     base: Vec<(usize, f64)>,
     keep: Vec<bool>,
@@ -293,6 +298,7 @@ impl FastMpc {
             lambda: vec![0.0; m],
             schur: vec![0.0; m * m],
             schur_work: vec![0.0; m * m],
+            factor_rows: Vec::with_capacity(m),
             base: vec![(0, 0.0); m],
             keep: vec![true; m],
             rhs: vec![0.0; m],
