@@ -372,18 +372,30 @@ mod tests {
                     );
                 }
             }
-            // the solve on the kept rows against a dense solve
+            // the solve on the kept rows: a backward-stable residual (the kept rows can be
+            // nearly dependent, just above the skip threshold, so the solution itself is
+            // ill-conditioned), and against nalgebra's dense Cholesky where it is not
             let mut x = b[..m].to_vec();
             let kept = solve_factored(&resumed, stride, &mut x, &keep);
             let idx: Vec<usize> = (0..m).filter(|&j| keep[j]).collect();
             prop_assert_eq!(kept, idx.len());
             let sk = DMatrix::from_fn(kept, kept, |i, j| s[(idx[i], idx[j])]);
             let bk = nalgebra::DVector::from_fn(kept, |i, _| b[idx[i]]);
+            let xk = nalgebra::DVector::from_fn(kept, |i, _| x[idx[i]]);
+            let residual = (&sk * &xk - &bk).amax();
+            prop_assert!(residual <= 1e-9 * (sk.amax() * xk.amax() * kept as f64 + bk.amax()),
+                "residual {} (m {}, kept {})", residual, m, kept);
             let dense = sk.clone().cholesky().expect("the kept rows are independent").solve(&bk);
-            let scale = dense.amax().max(1.0);
-            for (i, &j) in idx.iter().enumerate() {
-                prop_assert!((x[j] - dense[i]).abs() <= 1e-6 * scale,
-                    "row {}: {} against {} (m {}, kept {})", j, x[j], dense[i], m, kept);
+            let cond = {
+                let e = sk.symmetric_eigenvalues();
+                e.max() / e.min()
+            };
+            if cond < 1e8 {
+                let scale = dense.amax().max(1.0);
+                for (i, &j) in idx.iter().enumerate() {
+                    prop_assert!((x[j] - dense[i]).abs() <= 1e-12 * cond * scale,
+                        "row {}: {} against {} (m {}, kept {}, condition {:e})", j, x[j], dense[i], m, kept, cond);
+                }
             }
             for j in (0..m).filter(|&j| !keep[j]) {
                 prop_assert_eq!(x[j], 0.0);
