@@ -76,9 +76,18 @@ fn mpc_recovers_in_both_constraint_configurations() {
 /// reference, climbing at 4.6 m/s, in the gust) is lost by the control-only MPC at
 /// N = 10 when its prediction may descend at any speed and its failed solves apply the
 /// whole shifted plan (it falls at 10 m/s with the collective near zero while tilted at
-/// `max_tilt`, and the gust carries it 50 m away). Either envelope measure recovers it:
-/// the vertical-speed bound (`max_vertical_speed`, default 5 m/s; docs/mpc.md), or the
-/// LQR move after `max_shift` (default 4) shifted steps (docs/fastpath.md).
+/// `max_tilt`, and the gust carries it 50 m away). The vertical-speed bound
+/// (`max_vertical_speed`, default 5 m/s; docs/mpc.md) recovers it, with the whole plan
+/// shifted and with the default `max_shift` (4 steps, then the LQR move).
+///
+/// Without the bound the flight is chaotic, and the test no longer asserts its outcome
+/// under the default `max_shift`: the fast path declines 89 % of its steps (the rotor
+/// bounds active at every stage; its corrections diverge) and Clarabel reaches only
+/// reduced accuracy on 12 % of them (each a shifted-plan fallback), so rounding decides.
+/// It recovered until session 10 and is lost since the factorization's order of
+/// elimination changed (docs/fastpath.md, "A correction factors only what changed");
+/// start #91 of the same study was lost before too (1007 / 1008 recovered before, 1006
+/// after). The shift itself is tested in `tests/mpc_deadline.rs`.
 #[test]
 fn envelope_vz_bound_recovers_the_start_the_control_only_mpc_lost() {
     let judge = |max_vertical_speed: f64, max_shift: Option<i64>| {
@@ -112,8 +121,12 @@ fn envelope_vz_bound_recovers_the_start_the_control_only_mpc_lost() {
         unbounded.failure.map(|f| f.name()).as_deref(),
         Some("lost:position_error")
     );
-    let short_shift = judge(f64::INFINITY, None);
-    assert!(short_shift.recovered, "{:?}", short_shift.failure);
+    let bounded_short_shift = judge(5.0, None);
+    assert!(
+        bounded_short_shift.recovered,
+        "{:?}",
+        bounded_short_shift.failure
+    );
 }
 
 /// Envelope start #6 of the 100-start hover study (seed 0: 4.3 m above and 7.8 m aside,
