@@ -7,7 +7,7 @@
 //!
 //! Every function here is a thin wrapper of the Rust API of `quad-ctrl` / `quad-dyn`:
 //! `quadrs_mpc_step(m, t, x, u)` returns the command of `Mpc::control(t, x)` bit for bit
-//! (`tests/abi.rs`).
+//! (`tests/abi_bit_identity.rs`).
 //!
 //! # The contract at the boundary
 //! * Return codes ([`QuadrsCode`]): 0 ok; negative: an error, no output written, the
@@ -20,7 +20,7 @@
 //!   guard (no panicking path is known); an object whose call panicked is poisoned and
 //!   answers [`QuadrsCode::ErrPoisoned`] from then on.
 //! * No heap allocation after `*_new`, except inside the MPC's Clarabel solve (a small
-//!   constant number per call; counted in `tests/abi.rs`).
+//!   constant number per call; counted in `tests/abi_allocations.rs`).
 //! * One object per thread at a time: an object may move between threads, but must not be
 //!   used by two threads at once. Different objects are independent.
 //!
