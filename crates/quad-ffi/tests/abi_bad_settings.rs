@@ -41,25 +41,17 @@ fn every_bad_mpc_setting_is_refused_by_name() {
         let mut s = mpc_settings();
         edit(&mut s);
         let (rc, _) = new_mpc(&p, &s);
-        assert_eq!(
-            rc,
-            code(QuadrsCode::ErrSettings),
-            "{name}: {}",
-            last_error()
-        );
-        assert!(last_error().contains(name), "{name}: {}", last_error());
+        assert_settings_error(rc, name);
     }
     let mut s = mpc_settings();
     s.min_speed_ratio = -0.5;
-    assert_eq!(new_mpc(&p, &s).0, code(QuadrsCode::ErrSettings));
-    assert!(last_error().contains("min_speed_ratio"));
+    assert_settings_error(new_mpc(&p, &s).0, "min_speed_ratio");
     let mut s = mpc_settings();
     s.fast_path = 3;
     assert_eq!(new_mpc(&p, &s).0, code(QuadrsCode::ErrSettings));
     s = mpc_settings();
     s.max_position_error = 0.0;
-    assert_eq!(new_mpc(&p, &s).0, code(QuadrsCode::ErrSettings));
-    assert!(last_error().contains("max_position_error"));
+    assert_settings_error(new_mpc(&p, &s).0, "max_position_error");
 }
 
 #[test]
@@ -140,8 +132,7 @@ fn bad_ndi_andi_and_ukf_settings_are_refused_by_name() {
         let mut n = core::ptr::dangling_mut::<QuadrsNdi>();
         // SAFETY: valid pointers.
         let rc = unsafe { quadrs_ndi_new(&p, &s, &mut n) };
-        assert_eq!(rc, code(QuadrsCode::ErrSettings), "{name}");
-        assert!(last_error().contains(name), "{name}: {}", last_error());
+        assert_settings_error(rc, name);
         assert!(n.is_null());
     }
     type EditU = fn(&mut QuadrsUkfSettings);
@@ -160,13 +151,7 @@ fn bad_ndi_andi_and_ukf_settings_are_refused_by_name() {
         let mut k = core::ptr::dangling_mut::<QuadrsUkf>();
         // SAFETY: valid pointers.
         let rc = unsafe { quadrs_ukf_new(&p, &s, &mut k) };
-        assert_eq!(
-            rc,
-            code(QuadrsCode::ErrSettings),
-            "{name}: {}",
-            last_error()
-        );
-        assert!(last_error().contains(name), "{name}: {}", last_error());
+        assert_settings_error(rc, name);
         assert!(k.is_null());
     }
     // ANDI: the filter must predict one control period
@@ -176,7 +161,6 @@ fn bad_ndi_andi_and_ukf_settings_are_refused_by_name() {
     let mut a = core::ptr::dangling_mut::<QuadrsAndi>();
     // SAFETY: valid pointers.
     let rc = unsafe { quadrs_andi_new(&p, &n, &f, &mut a) };
-    assert_eq!(rc, code(QuadrsCode::ErrSettings));
-    assert!(last_error().contains("ukf.dt"), "{}", last_error());
+    assert_settings_error(rc, "ukf.dt");
     assert!(a.is_null());
 }

@@ -17,6 +17,18 @@ pub fn code(c: QuadrsCode) -> i32 {
     c as i32
 }
 
+/// A constructor refused bad settings: its return code is `QUADRS_ERR_SETTINGS` and the
+/// thread's last error names the offending setting `name`.
+pub fn assert_settings_error(rc: i32, name: &str) {
+    assert_eq!(
+        rc,
+        code(QuadrsCode::ErrSettings),
+        "{name}: {}",
+        last_error()
+    );
+    assert!(last_error().contains(name), "{name}: {}", last_error());
+}
+
 pub fn last_error() -> String {
     // SAFETY: quadrs_last_error never returns NULL and the string is NUL-terminated.
     unsafe { CStr::from_ptr(quadrs_last_error()) }
